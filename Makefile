@@ -1,0 +1,35 @@
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test fuzz bench compare lint clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	touch $(STAMP)
+
+demo: $(STAMP)  ## plan the paper's experiment with the built-in robot and print the summary
+	$(BIN)/sprayplan plan scenarios/paper_experiment.yaml --out out/paper_experiment.csv
+
+compare: $(STAMP)  ## every method side by side, HTML report in out/report
+	$(BIN)/sprayplan compare scenarios/paper_experiment.yaml --report out/report
+
+test: $(STAMP)  ## the whole test suite
+	$(BIN)/python -m pytest -q
+
+fuzz: $(STAMP)  ## 5,000 random paths; prints the worst ratio seen per limit
+	SPRAYPLAN_FUZZ_EXAMPLES=5000 $(BIN)/python -m pytest -q -s tests/test_property.py
+
+bench: $(STAMP)  ## benchmarks against TOPP-RA, same process; writes bench/results.json
+	$(BIN)/python bench/run.py
+
+lint: $(STAMP)
+	$(BIN)/python -m ruff check src tests bench examples
+
+clean:
+	rm -rf $(VENV) out build src/*.egg-info

@@ -1,0 +1,343 @@
+"""Numerical inverse kinematics along a path (robots with no closed-form IK).
+
+Each sample is solved by damped Newton steps on pinocchio's TCP Jacobian (a
+Levenberg-Marquardt step with a tiny damping that grows only near singular
+configurations). Along the path the solver is warm-started from the previous sample with
+a first-order predictor ``q + J^-1 dx``, so most samples converge in one Newton step; a
+sample whose corrector would move far from the predictor (a sign of a configuration-branch
+flip) is reached by bisecting the path step instead, and fails with an :class:`IKError`
+when even that does not hold the branch.
+
+Pose error: ``[p_target - p; log3(R_target R^T)]`` in base-frame axes [m, rad], matching the
+``LOCAL_WORLD_ALIGNED`` Jacobian of :meth:`Robot.jacobian`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+from .errors import IKError
+from .path import CartesianPath, PathSamples
+from .robot import Robot
+
+__all__ = ["IKSettings", "JointPath", "solve_pose", "solve_path"]
+
+
+@dataclass(frozen=True)
+class IKSettings:
+    """Settings of the numerical IK.
+
+    Attributes:
+        position_tol: position residual to reach at every sample [m].
+        orientation_tol: orientation residual to reach at every sample [rad].
+        max_iterations: Newton steps allowed at one sample (the first one gets 10x).
+        max_step: largest joint change of one Newton step [rad]; longer steps are scaled.
+        branch_tol: largest distance between predictor and solution [rad] before the step
+            is bisected; a larger correction means another configuration branch.
+        max_bisections: how many times a path step may be halved.
+        max_joint_step: largest change of any joint between two consecutive solved poses
+            [rad]; a larger one is bisected, then reported as a branch flip.
+        singular_sigma: smallest singular value of J below which the configuration counts as
+            singular [m or rad per rad].
+    """
+
+    position_tol: float = 1e-6
+    orientation_tol: float = 1e-6
+    max_iterations: int = 30
+    max_step: float = 0.3
+    branch_tol: float = 0.05
+    max_bisections: int = 8
+    max_joint_step: float = 0.5
+    singular_sigma: float = 1e-4
+
+    def __post_init__(self) -> None:
+        for name in ("position_tol", "orientation_tol", "max_step", "branch_tol"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"IKSettings.{name} must be > 0")
+
+
+@dataclass(frozen=True, eq=False)
+class JointPath:
+    """Joint positions along the path, one row per path sample.
+
+    Attributes:
+        samples: the path samples these rows solve.
+        q: (m, n) joint positions [rad].
+        dq_ds: (m, n) joint velocity per unit TCP speed, ``J^-1 x tangent`` [rad/m].
+        iterations: (m,) Newton steps each sample took (bisection steps included).
+        residual: (m, 2) final position [m] and orientation [rad] residuals.
+        min_sigma: (m,) smallest singular value of the Jacobian at each sample.
+    """
+
+    samples: PathSamples
+    q: np.ndarray
+    dq_ds: np.ndarray
+    iterations: np.ndarray
+    residual: np.ndarray
+    min_sigma: np.ndarray
+
+    @property
+    def s(self) -> np.ndarray:
+        """(m,) arc length of each sample [m]."""
+        return self.samples.s
+
+
+class _Solver:
+    """Newton iterations for one robot; keeps the last Jacobian for the predictor."""
+
+    def __init__(self, robot: Robot, settings: IKSettings) -> None:
+        self.robot = robot
+        self.settings = settings
+        self.model, self.data, self.fid = robot.model, robot.data, robot.tcp_frame_id
+        self.J = np.zeros((6, robot.n_joints))
+
+    def error(self, q: np.ndarray, p_t: np.ndarray, R_t: np.ndarray) -> np.ndarray:
+        """Pose error at q; also leaves the Jacobian at q in ``self.J``."""
+        self.J = pin.computeFrameJacobian(
+            self.model, self.data, q, self.fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        M = self.data.oMf[self.fid]
+        e = np.empty(6)
+        e[:3] = p_t - M.translation
+        e[3:] = pin.log3(R_t @ M.rotation.T)
+        return e
+
+    def step(self, e: np.ndarray) -> np.ndarray:
+        """Damped least-squares step for error e with the current Jacobian."""
+        J = self.J
+        try:
+            if J.shape[0] == J.shape[1]:
+                dq = np.linalg.solve(J, e)
+            else:
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:
+            dq = np.zeros(J.shape[1])
+        if not np.all(np.isfinite(dq)) or np.max(np.abs(dq)) > 10 * self.settings.max_step:
+            # near-singular: Levenberg-Marquardt with damping scaled to the error
+            lam = 1e-3 + np.linalg.norm(e)
+            dq = J.T @ np.linalg.solve(J @ J.T + lam * lam * np.eye(6), e)
+        biggest = np.max(np.abs(dq))
+        if biggest > self.settings.max_step:
+            dq *= self.settings.max_step / biggest
+        return dq
+
+    def converged(self, e: np.ndarray) -> bool:
+        st = self.settings
+        return bool(
+            abs(e[0]) <= st.position_tol
+            and abs(e[1]) <= st.position_tol
+            and abs(e[2]) <= st.position_tol
+            and np.linalg.norm(e[:3]) <= st.position_tol
+            and np.linalg.norm(e[3:]) <= st.orientation_tol
+        )
+
+    def solve(
+        self, q0: np.ndarray, p_t: np.ndarray, R_t: np.ndarray, max_iterations: int
+    ) -> tuple[np.ndarray, np.ndarray, int, bool]:
+        """Newton from q0. Returns (q, error, iterations, converged)."""
+        q = np.array(q0, dtype=float)
+        e = self.error(q, p_t, R_t)
+        it = 0
+        while not self.converged(e):
+            if it >= max_iterations:
+                return q, e, it, False
+            q = q + self.step(e)
+            e = self.error(q, p_t, R_t)
+            it += 1
+        return q, e, it, True
+
+
+def solve_pose(
+    robot: Robot,
+    pose: pin.SE3,
+    q0: np.ndarray | None = None,
+    settings: IKSettings | None = None,
+) -> np.ndarray:
+    """Joint positions (n,) [rad] that put the TCP at ``pose``, by Newton from ``q0``.
+
+    Raises:
+        IKError: no convergence (``cause="reach"``) or a solution outside the joint limits
+            (``cause="joint limit"``); the sample fields are 0.
+    """
+    settings = settings or IKSettings()
+    solver = _Solver(robot, settings)
+    q0 = robot.home if q0 is None else np.asarray(q0, dtype=float)
+    q, e, _, ok = solver.solve(q0, pose.translation, pose.rotation, 10 * settings.max_iterations)
+    _raise_if_bad(robot, q, e, ok, 0, 0.0, 0)
+    return q
+
+
+def _residual(e: np.ndarray) -> tuple[float, float]:
+    return float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+
+
+def _raise_if_bad(
+    robot: Robot,
+    q: np.ndarray,
+    e: np.ndarray,
+    ok: bool,
+    index: int,
+    s: float,
+    waypoint: int,
+    sigma: float | None = None,
+) -> None:
+    if not ok:
+        joint = _limit_joint(robot, q, tol=1e-3)
+        if joint is not None:
+            cause, who, detail = "joint limit", joint, "the pose is reachable only past this limit"
+        elif sigma is not None and sigma < 1e-3:
+            cause, who, detail = "singularity", None, f"Jacobian singular (sigma_min {sigma:.2g})"
+        else:
+            cause, who, detail = "reach", None, "the pose is out of the robot's reach"
+        raise IKError(index, s, waypoint, _residual(e), cause, who, detail)
+    joint = _limit_joint(robot, q)
+    if joint is not None:
+        j = robot.joint_names.index(joint)
+        raise IKError(
+            index,
+            s,
+            waypoint,
+            _residual(e),
+            "joint limit",
+            joint,
+            f"needs {np.degrees(q[j]):.2f} deg, range [{np.degrees(robot.q_lower[j]):.1f}, "
+            f"{np.degrees(robot.q_upper[j]):.1f}] deg",
+        )
+
+
+def _limit_joint(robot: Robot, q: np.ndarray, tol: float = 1e-9) -> str | None:
+    inside = robot.within_limits(q, tol)
+    if inside.all():
+        return None
+    return robot.joint_names[int(np.flatnonzero(~inside)[0])]
+
+
+def solve_path(
+    robot: Robot,
+    path: CartesianPath,
+    samples: PathSamples,
+    seed_q: np.ndarray | None = None,
+    settings: IKSettings | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> JointPath:
+    """Solve the IK at every path sample, holding one configuration branch.
+
+    Args:
+        robot: the robot.
+        path: the path (used for intermediate poses when a step has to be bisected).
+        samples: the samples to solve, from ``path.sample(ds)``.
+        seed_q: (n,) first guess for the first sample [rad]; the robot's home if ``None``.
+        settings: IK settings.
+        progress: optional callback ``progress(done, total)``, called every 256 samples.
+
+    Returns:
+        The joint path.
+
+    Raises:
+        IKError: at the first sample that cannot be solved to tolerance on the same branch
+            (names the sample, its arc length, the nearest waypoint, the residual and the
+            cause).
+    """
+    settings = settings or IKSettings()
+    solver = _Solver(robot, settings)
+    m, n = len(samples), robot.n_joints
+    Q = np.empty((m, n))
+    jac = np.empty((m, 6, n))
+    iterations = np.zeros(m, dtype=int)
+    residual = np.empty((m, 2))
+    mats = samples.rotation.as_matrix()
+    P = samples.position
+    tangent = samples.tangent
+
+    q0 = robot.home if seed_q is None else np.asarray(seed_q, dtype=float)
+    q, e, it, ok = solver.solve(q0, P[0], mats[0], 10 * settings.max_iterations)
+    _raise_if_bad(robot, q, e, ok, 0, 0.0, samples.nearest_waypoint(0.0))
+
+    for k in range(m):
+        if k > 0:
+            q, e, it = _continue(solver, robot, path, samples, k, Q[k - 1], P[k], mats[k])
+        jac[k] = solver.J
+        Q[k] = q
+        iterations[k] = it
+        residual[k] = _residual(e)
+        if progress is not None and (k % 256 == 0 or k == m - 1):
+            progress(k + 1, m)
+    sigma = np.linalg.svd(jac, compute_uv=False)[:, -1]
+    # Eq. 8 at unit speed: q'(s) = J^+ x tangent (least squares also covers n != 6)
+    dq_ds = np.einsum("mij,mj->mi", np.linalg.pinv(jac), tangent)
+    return JointPath(samples, Q, dq_ds, iterations, residual, sigma)
+
+
+def _continue(
+    solver: _Solver,
+    robot: Robot,
+    path: CartesianPath,
+    samples: PathSamples,
+    k: int,
+    q_prev: np.ndarray,
+    p_t: np.ndarray,
+    R_t: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Solve sample k from the solution at k-1 (whose Jacobian is in solver.J)."""
+    st = solver.settings
+    s_prev, s_goal = samples.s[k - 1], samples.s[k]
+    # first-order predictor from the previous Jacobian
+    q, e, total, ok = _predict_correct(solver, q_prev, p_t, R_t, st.max_iterations)
+    if ok and np.max(np.abs(q - q_prev)) <= st.max_joint_step:
+        if robot.within_limits(q).all():
+            return q, e, total
+    # bisect the path step: continuation through intermediate poses
+    solver.error(q_prev, *_pose_at(path, s_prev))  # restore J at q_prev
+    q_cur, s_cur = q_prev, s_prev
+    h = (s_goal - s_prev) / 2
+    depth = 0
+    while s_cur < s_goal - 1e-15:
+        s_next = min(s_cur + h, s_goal)
+        pt, Rt = (p_t, R_t) if s_next >= s_goal else _pose_at(path, s_next)
+        q_try, e, it, ok = _predict_correct(solver, q_cur, pt, Rt, st.max_iterations)
+        total += it
+        jump = np.max(np.abs(q_try - q_cur))
+        if ok and jump <= st.max_joint_step:
+            q_cur, s_cur = q_try, s_next
+            continue
+        depth += 1
+        if depth > st.max_bisections:
+            wp = samples.nearest_waypoint(s_next)
+            sigma = float(np.linalg.svd(solver.J, compute_uv=False)[-1])
+            if ok:
+                raise IKError(
+                    k, float(s_goal), wp, _residual(e), "branch flip", None,
+                    f"the joints would jump {jump:.3f} rad between neighbouring samples",
+                )
+            _raise_if_bad(robot, q_try, e, ok, k, float(s_goal), wp, sigma)
+        solver.error(q_cur, *_pose_at(path, s_cur))
+        h /= 2
+    if not robot.within_limits(q_cur).all():
+        _raise_if_bad(robot, q_cur, e, True, k, float(s_goal), samples.nearest_waypoint(s_goal))
+    return q_cur, e, total
+
+
+def _predict_correct(
+    solver: _Solver, q_prev: np.ndarray, p_t: np.ndarray, R_t: np.ndarray, max_iterations: int
+) -> tuple[np.ndarray, np.ndarray, int, bool]:
+    """Predictor from solver.J at q_prev, then Newton; checks the corrector stays close."""
+    M = solver.data.oMf[solver.fid]
+    dx = np.empty(6)
+    dx[:3] = p_t - M.translation
+    dx[3:] = pin.log3(R_t @ M.rotation.T)
+    q_pred = q_prev + solver.step(dx)
+    q, e, it, ok = solver.solve(q_pred, p_t, R_t, max_iterations)
+    if ok and np.max(np.abs(q - q_pred)) > solver.settings.branch_tol:
+        ok = False  # the corrector jumped: treat as a failure, the caller bisects
+    return q, e, it + 1, ok
+
+
+def _pose_at(path: CartesianPath, s: float) -> tuple[np.ndarray, np.ndarray]:
+    p, R = path.pose(np.array([s]))
+    rot: Rotation = R
+    return p[0], rot.as_matrix()[0]

@@ -1,0 +1,106 @@
+"""Limits: the TCP speed and the joint velocity, acceleration and jerk limits, in SI units.
+
+A frozen dataclass with one value per joint (scalars are broadcast by :meth:`Limits.for_robot`);
+arrays are stored read-only. Degrees appear only in the scenario file's ``*_deg`` fields.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ScenarioError
+
+__all__ = ["Limits"]
+
+
+def _per_joint(name: str, value: float | Sequence[float], n: int) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ScenarioError(
+            name, value, f"needs one value or {n} values (one per joint), got {arr.size}"
+        )
+    for j, x in enumerate(arr):
+        if not np.isfinite(x) and not (x == np.inf and name == "joint_velocity"):
+            raise ScenarioError(name, value, f"joint {j + 1}: value must be finite, got {x}")
+        if not x > 0:
+            raise ScenarioError(name, value, f"joint {j + 1}: value must be > 0, got {x}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Limits:
+    """Everything the trajectory must respect.
+
+    Attributes:
+        speed: desired (and largest) TCP speed along the path [m/s].
+        joint_acceleration: (n,) joint acceleration limits [rad/s^2].
+        joint_velocity: (n,) joint velocity limits [rad/s] (``inf`` allowed: no limit).
+        joint_jerk: (n,) joint jerk limits [rad/s^3], or ``None`` for no explicit limit.
+    """
+
+    speed: float
+    joint_acceleration: np.ndarray
+    joint_velocity: np.ndarray
+    joint_jerk: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.speed, (int, float)) and np.isfinite(self.speed)):
+            raise ScenarioError("speed", self.speed, "must be a finite number [m/s]")
+        if not self.speed > 0:
+            raise ScenarioError("speed", self.speed, "must be > 0 [m/s]")
+        n = np.size(self.joint_acceleration)
+        object.__setattr__(
+            self, "joint_acceleration", _per_joint("joint_acceleration", self.joint_acceleration, n)
+        )
+        object.__setattr__(
+            self, "joint_velocity", _per_joint("joint_velocity", self.joint_velocity, n)
+        )
+        if self.joint_jerk is not None:
+            object.__setattr__(self, "joint_jerk", _per_joint("joint_jerk", self.joint_jerk, n))
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints the limits are for."""
+        return len(self.joint_acceleration)
+
+    @classmethod
+    def for_robot(
+        cls,
+        robot,
+        speed: float,
+        joint_acceleration: float | Sequence[float],
+        joint_velocity: float | Sequence[float] | None = None,
+        joint_jerk: float | Sequence[float] | None = None,
+    ) -> Limits:
+        """Limits for ``robot``: scalars broadcast to every joint, velocity from the robot.
+
+        Args:
+            robot: a :class:`~sprayplan.robot.Robot`.
+            speed: TCP speed [m/s].
+            joint_acceleration: [rad/s^2], one value or one per joint.
+            joint_velocity: [rad/s], one value or one per joint; the robot's if ``None``.
+            joint_jerk: [rad/s^3], one value or one per joint, or ``None``.
+        """
+        n = robot.n_joints
+        qd = robot.qd_max if joint_velocity is None else joint_velocity
+        return cls(
+            speed=float(speed) if isinstance(speed, (int, float)) else speed,
+            joint_acceleration=_per_joint("joint_acceleration", joint_acceleration, n),
+            joint_velocity=_per_joint("joint_velocity", qd, n),
+            joint_jerk=None if joint_jerk is None else _per_joint("joint_jerk", joint_jerk, n),
+        )
+
+    def scaled(self, factor: float) -> Limits:
+        """The same limits times ``factor`` (for planning margins); speed is unchanged."""
+        return Limits(
+            speed=self.speed,
+            joint_acceleration=self.joint_acceleration * factor,
+            joint_velocity=self.joint_velocity * factor,
+            joint_jerk=None if self.joint_jerk is None else self.joint_jerk * factor,
+        )

@@ -1,0 +1,516 @@
+"""plan(): the look-ahead planner, composed from its stages, with a final verified output.
+
+The data flow, one function per stage (each callable and inspectable on its own):
+
+1. ``path.sample(ds)`` with ``ds = speed * sample_time`` (Eq. 1) and :func:`ik.solve_path`;
+2. :func:`speed_limits`: constant-speed accelerations and per-joint minimum times
+   (Eqs. 2-4), the joint velocity cap and the curvature cap, as a bound on ``x = v^2``;
+3. :func:`lookahead_profile`: significant points and the forward and backward passes
+   (Eqs. 5-8; solved exactly in the phase plane by default, the paper's rule on request);
+4. :func:`space_filter`: the centred moving average over samples;
+5. :func:`time_profile`: conversion to time (Eqs. 9-10), resampling at ``output_dt`` and the
+   causal moving average in time, sized to honour the jerk limit;
+6. :func:`build_trajectory`: joint positions at the output times from a C2 (cubic) spline
+   of ``q`` over ``s``, derivatives by finite differences.
+
+The filters can push a joint past its limit, so :func:`plan` checks the dense output and,
+where a ratio exceeds 1, lowers the speed cap around the offending arc lengths and reruns
+stages 3-6, until every limit holds (:class:`PlanningError` otherwise).
+
+Decisions beyond ``ALGORITHM.md`` (measured on the paper's experiment, see the README):
+
+* the space filter averages ``x = v^2`` instead of ``v``: a constant-acceleration ramp is
+  linear in ``x``, so the centred average leaves the start and stop ramps exact instead of
+  distorting their square-root shape;
+* the causal time filter is applied to ``s(t)``; it is the same filter on ``v(t)`` (the
+  average commutes with differencing) and keeps the end exactly at the path's end.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from . import filters, lookahead, timing
+from .errors import PlanningError
+from .ik import IKSettings, JointPath, solve_path
+from .limits import Limits
+from .path import CartesianPath
+from .robot import Robot
+from .trajectory import LimitCheck, Trajectory
+
+__all__ = [
+    "Method",
+    "PlannerSettings",
+    "SpeedLimits",
+    "SpeedStages",
+    "Plan",
+    "Summary",
+    "speed_limits",
+    "lookahead_profile",
+    "space_filter",
+    "time_profile",
+    "build_trajectory",
+    "plan",
+    "plan_joint_path",
+]
+
+
+class Method(str, Enum):
+    """Which speed-profile method to run."""
+
+    LOOKAHEAD = "lookahead"
+    """The look-ahead with each step solved exactly in the phase plane (default)."""
+    LOOKAHEAD_PAPER = "lookahead-paper"
+    """The paper's Eq. 7 rule, repeated at a step a bounded number of times."""
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Settings of the planner (all have sensible defaults).
+
+    Attributes:
+        sample_time: ``T`` of Eq. 1 [s]; path samples are ``speed * T`` apart.
+        output_dt: output sample period [s].
+        space_half_width: half-width of the centred space filter [samples].
+        time_window: shortest length of the causal time filter [s] (it grows to honour a
+            jerk limit).
+        margin: fraction of each joint limit the passes aim for, leaving room for the filters.
+        max_refinements: how many verify-and-tighten rounds are allowed.
+        significant_spacing: spacing of the regularly sampled significant points [samples].
+        paper_repeats: applications of Eq. 7 allowed per step (paper variant).
+        method: which profile method to run.
+        ik: settings of the inverse kinematics.
+    """
+
+    sample_time: float = 0.004
+    output_dt: float = 0.004
+    space_half_width: int = 4
+    time_window: float = 0.032
+    margin: float = 0.97
+    max_refinements: int = 60
+    significant_spacing: int = 25
+    paper_repeats: int = 200
+    method: Method = Method.LOOKAHEAD
+    ik: IKSettings = field(default_factory=IKSettings)
+
+    def __post_init__(self) -> None:
+        from .errors import ScenarioError
+
+        for name in ("sample_time", "output_dt", "time_window"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ScenarioError(name, value, "must be a finite number > 0 [s]")
+        if not 0 < self.margin <= 1:
+            raise ScenarioError("margin", self.margin, "must be in (0, 1]")
+        if self.space_half_width < 0:
+            raise ScenarioError("space_half_width", self.space_half_width, "must be >= 0")
+        object.__setattr__(self, "method", Method(self.method))
+
+
+@dataclass(frozen=True, eq=False)
+class SpeedLimits:
+    """Stage 2: the constant-speed limits along the path.
+
+    Attributes:
+        qdd_constant: (m, n) joint accelerations at constant speed (Eq. 2) [rad/s^2].
+        min_times: (m, n) per-joint minimum times (Eq. 3) [s].
+        v_eq4: (m,) tangential speed limit of Eq. 4 [m/s].
+        v_cap: (m,) the bound the passes respect: Eq. 4, the joint velocity cap and the
+            curvature cap of the joint spline, whichever is lowest [m/s].
+        dq: (m, n) ``q'(s)`` of the joint spline [rad/m].
+        ddq: (m, n) ``q''(s)`` of the joint spline [rad/m^2].
+    """
+
+    qdd_constant: np.ndarray
+    min_times: np.ndarray
+    v_eq4: np.ndarray
+    v_cap: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SpeedStages:
+    """The speed profile after each stage, for inspection and the report (paper Fig. 2).
+
+    Attributes:
+        s: (m,) arc length of the path samples [m].
+        v_eq4: (m,) Eq. 4 limit [m/s].
+        v_cap: (m,) the cap after all refinements [m/s].
+        v_passes: (m,) after the look-ahead passes [m/s].
+        v_space: (m,) after the space filter [m/s].
+        t_time: (M,) output times [s].
+        v_time: (M,) after the time filter [m/s].
+        significant: indices of the significant points.
+    """
+
+    s: np.ndarray
+    v_eq4: np.ndarray
+    v_cap: np.ndarray
+    v_passes: np.ndarray
+    v_space: np.ndarray
+    t_time: np.ndarray
+    v_time: np.ndarray
+    significant: np.ndarray
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Summary figures of a plan.
+
+    Attributes:
+        duration: [s]; length: path length [m]; samples: path samples;
+        worst: name of each limit -> worst ratio over all joints (<= 1: holds);
+        worst_joint: name of each limit -> the joint with the worst ratio (None for speed);
+        fraction_at_speed: fraction of the length at >= 95 % of the desired speed;
+        refinements: verify-and-tighten rounds used;
+        timings: stage -> planning time [s].
+    """
+
+    method: str
+    duration: float
+    length: float
+    samples: int
+    worst: dict[str, float]
+    worst_joint: dict[str, str | None]
+    fraction_at_speed: float
+    refinements: int
+    timings: dict[str, float]
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """The result of :func:`plan`.
+
+    Attributes:
+        trajectory: the verified output.
+        joint_path: the IK solution along the path samples.
+        limits: the limits planned for.
+        stages: intermediate speed profiles.
+        check: worst ratio to each limit on the final output.
+        timings: planning time per stage [s].
+        refinements: verify-and-tighten rounds used.
+        method: the method that made the profile.
+    """
+
+    trajectory: Trajectory
+    joint_path: JointPath
+    limits: Limits
+    stages: SpeedStages
+    check: LimitCheck
+    timings: dict[str, float]
+    refinements: int
+    method: str
+
+    def summary(self) -> Summary:
+        """The summary figures."""
+        c = self.check
+        names = self.trajectory.joint_names
+        worst = {
+            "joint_velocity": float(c.joint_velocity.max()),
+            "joint_acceleration": float(c.joint_acceleration.max()),
+            "speed": c.speed,
+        }
+        who: dict[str, str | None] = {
+            "joint_velocity": names[int(np.argmax(c.joint_velocity))],
+            "joint_acceleration": names[int(np.argmax(c.joint_acceleration))],
+            "speed": None,
+        }
+        if c.joint_jerk is not None:
+            worst["joint_jerk"] = float(c.joint_jerk.max())
+            who["joint_jerk"] = names[int(np.argmax(c.joint_jerk))]
+        return Summary(
+            method=self.method,
+            duration=self.trajectory.duration,
+            length=self.trajectory.length,
+            samples=len(self.joint_path.s),
+            worst=worst,
+            worst_joint=who,
+            fraction_at_speed=self.trajectory.fraction_at_speed(self.limits.speed),
+            refinements=self.refinements,
+            timings=dict(self.timings),
+        )
+
+
+# ---------------------------------------------------------------------- stages
+def joint_spline(joint_path: JointPath) -> CubicSpline:
+    """C2 cubic spline (not-a-knot) of the joint positions over arc length."""
+    s, q = joint_path.s, joint_path.q
+    if len(s) < 4:  # CubicSpline's not-a-knot needs 4 points; a short path is nearly linear
+        return CubicSpline(s, q, bc_type="natural")
+    return CubicSpline(s, q)
+
+
+def speed_limits(
+    joint_path: JointPath,
+    spline: CubicSpline,
+    limits: Limits,
+    sample_time: float,
+    margin: float = 1.0,
+) -> SpeedLimits:
+    """Stage 2: Eqs. 2-4 and the caps from joint velocity limits and path curvature.
+
+    Args:
+        joint_path: IK solution on the path samples.
+        spline: :func:`joint_spline` of it.
+        limits: the limits.
+        sample_time: ``T`` of Eq. 1 [s].
+        margin: fraction of each joint limit to aim for.
+    """
+    s, q = joint_path.s, joint_path.q
+    a = limits.joint_acceleration * margin
+    qdd_c = lookahead.constant_speed_accelerations(s, q, limits.speed)
+    t_min = lookahead.minimum_times(qdd_c, a, sample_time)
+    v_eq4 = lookahead.tangential_speed_limit(t_min, sample_time, limits.speed)
+    dq, ddq = spline(s, 1), spline(s, 2)
+    v_cap = np.minimum.reduce(
+        [
+            v_eq4,
+            lookahead.joint_velocity_speed_limit(dq, limits.joint_velocity * margin),
+            lookahead.curvature_speed_limit(ddq, a),
+            np.full(len(s), limits.speed),
+        ]
+    )
+    return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, dq, ddq)
+
+
+def lookahead_profile(
+    s: np.ndarray,
+    v_cap: np.ndarray,
+    speed_lim: SpeedLimits,
+    joint_path: JointPath,
+    acceleration_limit: np.ndarray,
+    method: Method = Method.LOOKAHEAD,
+    repeats: int = 200,
+) -> np.ndarray:
+    """Stage 3: the look-ahead passes; returns the speed (m,) [m/s], at rest at both ends.
+
+    ``acceleration_limit`` is (n,) or, per sample, (m, n) [rad/s^2].
+    """
+    if method is Method.LOOKAHEAD_PAPER:
+        return lookahead.paper_passes(s, v_cap, joint_path.dq_ds, acceleration_limit, repeats)
+    x = lookahead.forward_pass(s, v_cap**2, speed_lim.dq, speed_lim.ddq, acceleration_limit)
+    x = lookahead.backward_pass(s, x, speed_lim.dq, speed_lim.ddq, acceleration_limit)
+    return np.sqrt(x)
+
+
+def space_filter(v: np.ndarray, half_width: int) -> np.ndarray:
+    """Stage 4: centred moving average of ``v^2`` over the samples; returns the speed (m,)."""
+    return np.sqrt(np.maximum(filters.centred_moving_average(v**2, half_width), 0.0))
+
+
+def time_profile(
+    s: np.ndarray, v: np.ndarray, dt: float, window: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stage 5: time law at the output rate, after the causal moving average.
+
+    Returns:
+        ``(t, s_t, v_t)``, each (M,): times [s], arc length [m], speed [m/s]; the robot is at
+        rest on the first and on the last two samples.
+    """
+    t_k = timing.sample_times(s, v)
+    t_out, s_out, v_out = timing.resample(t_k, s, v, dt)
+    s_f = filters.causal_moving_average(s_out, window, s[0], s[-1])
+    v_f = filters.causal_moving_average(v_out, window, 0.0, 0.0)
+    s_f = np.append(s_f, s[-1])
+    v_f = np.append(v_f, 0.0)
+    s_f[0], v_f[0] = s[0], 0.0
+    return np.arange(len(s_f)) * dt, s_f, v_f
+
+
+def build_trajectory(
+    robot: Robot,
+    path: CartesianPath,
+    spline: CubicSpline,
+    t: np.ndarray,
+    s: np.ndarray,
+    v: np.ndarray,
+    dt: float,
+) -> Trajectory:
+    """Stage 6: joint positions at the output times from the joint spline ``q(s)``."""
+    s = np.clip(s, 0.0, path.length)
+    q = spline(s)
+    return Trajectory.from_samples(t, s, v, path.position(s), q, robot.joint_names, dt)
+
+
+# ---------------------------------------------------------------------- refinement
+def _required_scale(traj: Trajectory, limits: Limits) -> np.ndarray:
+    """Per output sample, the factor on ``x = v^2`` that would bring every ratio to <= 1."""
+    r_acc = np.max(np.abs(traj.qdd) / limits.joint_acceleration, axis=1)
+    fwd = np.abs(np.diff(traj.q, axis=0)) / traj.dt
+    r_vel = np.max(np.maximum(np.abs(traj.qd), np.vstack([fwd, fwd[-1:]])) / limits.joint_velocity, axis=1)
+    f = np.ones(len(traj.t))
+    bad = r_acc > 1.0
+    f[bad] = np.minimum(f[bad], 1.0 / r_acc[bad])
+    bad = r_vel > 1.0
+    f[bad] = np.minimum(f[bad], 1.0 / r_vel[bad] ** 2)
+    if limits.joint_jerk is not None:
+        r_j = np.max(np.abs(traj.qddd) / limits.joint_jerk, axis=1)
+        # the jerk finite difference at sample j spans j-2..j+1
+        r_j = np.maximum(r_j, np.concatenate([r_j[1:], [0.0]]))
+        bad = r_j > 1.0
+        f[bad] = np.minimum(f[bad], r_j[bad] ** (-2.0 / 3.0))
+    sp = traj.v / limits.speed
+    bad = sp > 1.0
+    f[bad] = np.minimum(f[bad], 1.0 / sp[bad] ** 2)
+    return f
+
+
+def _tighten(
+    v_cap: np.ndarray,
+    accel_scale: np.ndarray,
+    v_space: np.ndarray,
+    s_samples: np.ndarray,
+    traj: Trajectory,
+    factor: np.ndarray,
+    reach_back: float,
+    reach_ahead: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Tighten the profile around the arc lengths whose output samples need ``factor < 1``.
+
+    Both the speed cap (for violations at a constant speed) and the acceleration the passes
+    may use (for violations on a ramp, which a lower cap alone only moves) are scaled by
+    ``factor`` on the samples that influence the offending output sample: those up to
+    ``reach_back`` behind it (the causal filter looks back) and ``reach_ahead`` in front.
+    """
+    need = np.ones(len(s_samples))
+    bad = np.flatnonzero(factor < 1.0)
+    lo = np.searchsorted(s_samples, traj.s[bad] - reach_back, side="left")
+    hi = np.searchsorted(s_samples, traj.s[bad] + reach_ahead, side="right")
+    for j, a, b in zip(bad, lo, hi):
+        need[a:b] = np.minimum(need[a:b], factor[j])
+    hit = need < 1.0
+    x_cap = v_cap**2
+    x_cap[hit] = np.minimum(x_cap[hit], v_space[hit] ** 2 * need[hit] * 0.99)
+    scale = accel_scale.copy()
+    scale[hit] *= need[hit] * 0.99
+    return np.sqrt(x_cap), scale
+
+
+# ---------------------------------------------------------------------- plan
+def plan_joint_path(
+    robot: Robot,
+    path: CartesianPath,
+    joint_path: JointPath,
+    limits: Limits,
+    settings: PlannerSettings | None = None,
+    timings: dict[str, float] | None = None,
+) -> Plan:
+    """Stages 2-6 and the verification on an already solved joint path."""
+    settings = settings or PlannerSettings()
+    timings = {} if timings is None else timings
+    s = joint_path.s
+    clock = time.perf_counter()
+    spline = joint_spline(joint_path)
+    lim = speed_limits(joint_path, spline, limits, settings.sample_time, settings.margin)
+    a_plan = limits.joint_acceleration * settings.margin
+    sig = lookahead.significant_points(lim.v_eq4, settings.significant_spacing)
+    timings["limits"] = time.perf_counter() - clock
+
+    dt = settings.output_dt
+    jerk = None if limits.joint_jerk is None else limits.joint_jerk * settings.margin
+    window = filters.jerk_window(a_plan, jerk, dt, int(np.ceil(settings.time_window / dt)))
+    ds = float(np.median(np.diff(s))) if len(s) > 1 else 0.0
+    reach_back = (settings.space_half_width + 2) * ds + (window + 2) * dt * limits.speed
+    reach_ahead = (settings.space_half_width + 2) * ds + 2 * dt * limits.speed
+
+    v_cap = lim.v_cap.copy()
+    accel_scale = np.ones(len(s))
+    for name in ("passes", "space_filter", "time", "output"):
+        timings.setdefault(name, 0.0)
+    refinements = 0
+    while True:
+        t0 = time.perf_counter()
+        v_pass = lookahead_profile(
+            s,
+            v_cap,
+            lim,
+            joint_path,
+            a_plan * accel_scale[:, None],
+            settings.method,
+            settings.paper_repeats,
+        )
+        t1 = time.perf_counter()
+        v_space = np.minimum(space_filter(v_pass, settings.space_half_width), lim.v_cap)
+        t2 = time.perf_counter()
+        t_out, s_out, v_out = time_profile(s, v_space, dt, window)
+        t3 = time.perf_counter()
+        traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt)
+        factor = _required_scale(traj, limits)
+        t4 = time.perf_counter()
+        timings["passes"] += t1 - t0
+        timings["space_filter"] += t2 - t1
+        timings["time"] += t3 - t2
+        timings["output"] += t4 - t3
+        if factor.min() >= 1.0:
+            break
+        refinements += 1
+        if refinements > settings.max_refinements:
+            worst = 1.0 / float(factor.min())
+            raise PlanningError(
+                f"could not meet every limit after {settings.max_refinements} refinements "
+                f"(worst remaining ratio {worst:.4f} at t = {traj.t[int(np.argmin(factor))]:.3f} s)"
+            )
+        v_cap, accel_scale = _tighten(
+            v_cap, accel_scale, v_space, s, traj, factor, reach_back, reach_ahead
+        )
+    t5 = time.perf_counter()
+    check = traj.check(limits, robot)
+    timings["check"] = time.perf_counter() - t5
+    stages = SpeedStages(s, lim.v_eq4, v_cap, v_pass, v_space, t_out, v_out, sig)
+    return Plan(traj, joint_path, limits, stages, check, timings, refinements, settings.method.value)
+
+
+def plan(
+    robot: Robot,
+    path: CartesianPath,
+    limits: Limits,
+    settings: PlannerSettings | None = None,
+    seed_q: np.ndarray | None = None,
+    progress: Callable[[str, float], None] | None = None,
+) -> Plan:
+    """Plan the trajectory of ``robot`` along ``path`` within ``limits``.
+
+    Args:
+        robot: the robot (its TCP frame is the gun tip).
+        path: the TCP path.
+        limits: TCP speed and joint limits.
+        settings: planner settings; the defaults if ``None``.
+        seed_q: (n,) IK seed for the first sample [rad]; the robot's home if ``None``.
+        progress: optional callback ``progress(stage, fraction_done)``.
+
+    Returns:
+        The verified plan.
+
+    Raises:
+        IKError: a path sample cannot be reached on one configuration branch.
+        PlanningError: the limits could not all be met.
+    """
+    settings = settings or PlannerSettings()
+    if limits.n_joints != robot.n_joints:
+        from .errors import ScenarioError
+
+        raise ScenarioError(
+            "limits", limits.n_joints, f"has {limits.n_joints} joints, robot {robot.name} has "
+            f"{robot.n_joints}"
+        )
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    samples = path.sample(limits.speed * settings.sample_time)
+    timings["sampling"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    ik_progress = None if progress is None else (lambda done, total: progress("ik", done / total))
+    joint_path = solve_path(robot, path, samples, seed_q, settings.ik, ik_progress)
+    timings["ik"] = time.perf_counter() - clock
+    if progress is not None:
+        progress("profile", 0.0)
+    result = plan_joint_path(robot, path, joint_path, limits, settings, timings)
+    if progress is not None:
+        progress("profile", 1.0)
+    return result

@@ -1,0 +1,296 @@
+"""Robot: a pinocchio model, the TCP frame, joint limits and inertias.
+
+A :class:`Robot` is built from any URDF (:meth:`Robot.from_urdf`), from a table of
+Denavit-Hartenberg parameters (:meth:`Robot.from_dh`) or from a built-in description
+(:meth:`Robot.builtin`, see :mod:`sprayplan.robots`). Kinematics and dynamics are pinocchio's;
+this class only adds the TCP frame (the spray-gun tip) and the limits the planner needs.
+
+Conventions: joint positions ``q`` in rad (m for prismatic joints), shape ``(n_joints,)``;
+poses as :class:`pinocchio.SE3` in the robot base frame; Jacobians are 6 x n, expressed at the
+TCP origin in base-frame axes (``LOCAL_WORLD_ALIGNED``), linear rows first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import RobotError
+
+__all__ = ["Robot", "TCP_FRAME_NAME"]
+
+#: Name of the frame sprayplan adds at the tool tip (tcp_frame composed with the tool offset).
+TCP_FRAME_NAME = "sprayplan_tcp"
+
+_ONE_DOF_JOINTS = ("JointModelR", "JointModelP")  # revolute and prismatic, any axis
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A serial robot with a TCP frame, ready for the planner.
+
+    Attributes:
+        name: a label (the built-in name or the URDF file stem).
+        model: the pinocchio model; it holds an extra frame :data:`TCP_FRAME_NAME`.
+        tcp_frame_id: index of that frame in ``model.frames``.
+        joint_names: URDF names of the actuated joints, base to tip.
+        q_lower: (n,) lower joint position limits [rad or m].
+        q_upper: (n,) upper joint position limits [rad or m].
+        qd_max: (n,) joint velocity limits [rad/s or m/s]; ``inf`` where the model has none.
+        home: (n,) default configuration, the IK seed when none is given [rad or m].
+        source: the URDF path, or a short description.
+    """
+
+    name: str
+    model: pin.Model
+    tcp_frame_id: int
+    joint_names: tuple[str, ...]
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    qd_max: np.ndarray
+    home: np.ndarray
+    source: str = ""
+    data: pin.Data = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "data", self.model.createData())
+        for name in ("q_lower", "q_upper", "qd_max", "home"):
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
+        n = self.n_joints
+        for name in ("q_lower", "q_upper", "qd_max", "home"):
+            if getattr(self, name).shape != (n,):
+                raise RobotError(f"robot {self.name}: {name} must have {n} values")
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        tcp_frame: str,
+        tool: pin.SE3 | None = None,
+        *,
+        home: Sequence[float] | None = None,
+        velocity_limits: Sequence[float] | None = None,
+        name: str | None = None,
+    ) -> Robot:
+        """Load a serial robot from a URDF file.
+
+        Args:
+            path: URDF file.
+            tcp_frame: name of the URDF frame (link or joint) the tool is attached to.
+            tool: fixed transform from ``tcp_frame`` to the gun tip; identity if ``None``.
+            home: default configuration [rad]; the middle of the joint range if ``None``
+                (0 where the range is symmetric).
+            velocity_limits: (n,) joint velocity limits [rad/s]; the URDF's if ``None``.
+            name: label of the robot; the file stem if ``None``.
+
+        Raises:
+            RobotError: the file is missing or unreadable, the frame does not exist (the
+                message lists the frames), or the model is not a serial chain of revolute
+                or prismatic joints.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise RobotError(f"URDF file not found: {path}")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise RobotError(f"cannot read URDF {path}: {first}") from None
+        return cls._from_model(
+            model,
+            tcp_frame,
+            tool,
+            home=home,
+            velocity_limits=velocity_limits,
+            name=name or path.stem,
+            source=str(path),
+        )
+
+    @classmethod
+    def from_dh(
+        cls,
+        dh: Sequence[Sequence[float]],
+        *,
+        q_lower: Sequence[float] | None = None,
+        q_upper: Sequence[float] | None = None,
+        velocity_limits: Sequence[float] | None = None,
+        masses: Sequence[float] | None = None,
+        tool: pin.SE3 | None = None,
+        name: str = "dh_robot",
+    ) -> Robot:
+        """Build an all-revolute robot from standard Denavit-Hartenberg rows.
+
+        Each row is ``(a [m], alpha [rad], d [m], theta_offset [rad])``; the transform of row
+        ``i`` is ``Rz(q_i + theta_offset) Tz(d) Tx(a) Rx(alpha)``. Each link gets a point mass
+        (default 1 kg) at the middle of its ``a``/``d`` offsets, enough for inverse dynamics to
+        run; pass real inertias through a URDF when torques matter.
+        """
+        rows = np.asarray(dh, dtype=float)
+        if rows.ndim != 2 or rows.shape[1] != 4 or len(rows) == 0:
+            raise RobotError("a DH table needs rows of (a, alpha, d, theta_offset)")
+        n = len(rows)
+        masses = np.ones(n) if masses is None else np.asarray(masses, dtype=float)
+        model = pin.Model()
+        model.name = name
+        parent = 0
+        placement = pin.SE3.Identity()
+        for i, (a, alpha, d, offset) in enumerate(rows):
+            jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i + 1}")
+            after = _dh_transform(a, alpha, d, offset)
+            com = 0.5 * after.translation
+            model.appendBodyToJoint(
+                jid, pin.Inertia.FromSphere(float(masses[i]), 0.05), pin.SE3(np.eye(3), com)
+            )
+            model.addBodyFrame(f"link{i + 1}", jid, pin.SE3.Identity(), -1)
+            parent, placement = jid, after
+        model.addFrame(pin.Frame("flange", parent, 0, placement, pin.FrameType.OP_FRAME))
+        model.lowerPositionLimit = np.full(n, -np.pi) if q_lower is None else np.asarray(q_lower)
+        model.upperPositionLimit = np.full(n, np.pi) if q_upper is None else np.asarray(q_upper)
+        model.velocityLimit = (
+            np.full(n, np.inf) if velocity_limits is None else np.asarray(velocity_limits)
+        )
+        return cls._from_model(model, "flange", tool, name=name, source="DH table")
+
+    @classmethod
+    def builtin(cls, name: str) -> Robot:
+        """A built-in robot by name; see :func:`sprayplan.robots.builtin_names`."""
+        from .robots import load_builtin
+
+        return load_builtin(name)
+
+    @classmethod
+    def _from_model(
+        cls,
+        model: pin.Model,
+        tcp_frame: str,
+        tool: pin.SE3 | None,
+        *,
+        home: Sequence[float] | None = None,
+        velocity_limits: Sequence[float] | None = None,
+        name: str,
+        source: str,
+    ) -> Robot:
+        _check_serial_chain(model, name)
+        if not model.existFrame(tcp_frame):
+            frames = ", ".join(f.name for f in model.frames if f.name != "universe")
+            raise RobotError(f"robot {name} has no frame '{tcp_frame}'; its frames: {frames}")
+        parent_frame = model.getFrameId(tcp_frame)
+        parent = model.frames[parent_frame]
+        tool = pin.SE3.Identity() if tool is None else tool
+        tcp = pin.Frame(
+            TCP_FRAME_NAME,
+            parent.parentJoint,
+            parent_frame,
+            parent.placement * tool,
+            pin.FrameType.OP_FRAME,
+        )
+        tcp_id = model.addFrame(tcp, False)
+        lower = np.array(model.lowerPositionLimit, dtype=float)
+        upper = np.array(model.upperPositionLimit, dtype=float)
+        if velocity_limits is None:
+            qd = np.array(model.velocityLimit, dtype=float)
+            qd[qd <= 0] = np.inf  # URDFs without <limit velocity> give 0
+        else:
+            qd = np.asarray(velocity_limits, dtype=float)
+        if home is None:
+            mid = 0.5 * (lower + upper)
+            home_q = np.where(np.isfinite(mid), mid, 0.0)
+        else:
+            home_q = np.asarray(home, dtype=float)
+        names = tuple(model.names[j] for j in range(1, model.njoints))
+        return cls(
+            name=name,
+            model=model,
+            tcp_frame_id=tcp_id,
+            joint_names=names,
+            q_lower=lower,
+            q_upper=upper,
+            qd_max=qd,
+            home=home_q,
+            source=source,
+        )
+
+    # ------------------------------------------------------------------ kinematics
+    @property
+    def n_joints(self) -> int:
+        """Number of actuated joints."""
+        return self.model.nq
+
+    def fk(self, q: np.ndarray) -> pin.SE3:
+        """Pose of the TCP in the base frame for joint positions ``q`` (n,) [rad]."""
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return self.data.oMf[self.tcp_frame_id].copy()
+
+    def fk_positions(self, q: np.ndarray) -> np.ndarray:
+        """TCP positions for many configurations: ``q`` (m, n) [rad] -> (m, 3) [m]."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        out = np.empty((len(q), 3))
+        model, data, fid = self.model, self.data, self.tcp_frame_id
+        for k, qk in enumerate(q):
+            pin.forwardKinematics(model, data, qk)
+            out[k] = pin.updateFramePlacement(model, data, fid).translation
+        return out
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """TCP Jacobian (6, n) at ``q``: ``[v; w] = J qd``, base-frame axes, at the TCP origin."""
+        q = np.asarray(q, dtype=float)
+        return pin.computeFrameJacobian(
+            self.model, self.data, q, self.tcp_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        ).copy()
+
+    def joint_axes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Axis lines of every joint at ``q``: unit directions (n, 3) and points on them (n, 3).
+
+        Taken from the spatial Jacobian (a pure rotation ``w`` about a line through ``p`` has
+        linear part ``v = -w x p``, so ``p = w x v``), which works for any joint axis.
+        """
+        J = pin.computeJointJacobians(self.model, self.data, np.asarray(q, dtype=float))
+        v, w = J[:3].T, J[3:].T
+        dirs = w / np.linalg.norm(w, axis=1, keepdims=True)
+        points = np.cross(dirs, v)
+        return dirs, points
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """Boolean (n,) mask: which joints of ``q`` are within their position limits."""
+        q = np.asarray(q, dtype=float)
+        return (q >= self.q_lower - tol) & (q <= self.q_upper + tol)
+
+    def arm_mass(self) -> float:
+        """Sum of the masses of the moving links [kg] (the fixed base is not counted)."""
+        return float(sum(inertia.mass for inertia in self.model.inertias[1:]))
+
+
+def _dh_transform(a: float, alpha: float, d: float, theta: float) -> pin.SE3:
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    R = np.array([[ct, -st * ca, st * sa], [st, ct * ca, -ct * sa], [0.0, sa, ca]])
+    return pin.SE3(R, np.array([a * ct, a * st, d]))
+
+
+def _check_serial_chain(model: pin.Model, name: str) -> None:
+    if model.njoints < 2:
+        raise RobotError(f"robot {name} has no actuated joint")
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        short = joint.shortname()
+        if joint.nq != 1 or joint.nv != 1 or not short.startswith(_ONE_DOF_JOINTS):
+            raise RobotError(
+                f"robot {name} is not a serial chain of revolute/prismatic joints: joint "
+                f"'{model.names[j]}' is {short} (continuous, floating and multi-DOF joints "
+                "are not supported)"
+            )
+        if model.parents[j] != j - 1:
+            raise RobotError(
+                f"robot {name} is not a serial chain: joint '{model.names[j]}' branches from "
+                f"'{model.names[model.parents[j]]}'"
+            )

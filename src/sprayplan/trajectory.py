@@ -1,0 +1,213 @@
+"""Trajectory: the time-stamped result, its point-wise evaluation and its own limit check.
+
+The derivatives ``qd``, ``qdd`` and ``qddd`` are finite differences of the joint samples at
+the output period, the same numbers a controller or an outside check would compute from the
+CSV; :meth:`Trajectory.check` compares them (and the TCP speed by forward kinematics of the
+joint samples) with the limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .limits import Limits
+
+__all__ = ["Trajectory", "TrajectoryPoint", "LimitCheck", "finite_differences"]
+
+
+def finite_differences(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Velocity, acceleration and jerk of samples ``q`` (m, n) at period ``dt`` [s].
+
+    Velocity is the central difference (one-sided at the ends); acceleration the three-point
+    second difference; jerk the four-point third difference, centred between samples and
+    assigned to the later one. End values repeat their neighbour.
+    """
+    q = np.asarray(q, dtype=float)
+    m = len(q)
+    qd = np.gradient(q, dt, axis=0) if m > 1 else np.zeros_like(q)
+    qdd = np.zeros_like(q)
+    qddd = np.zeros_like(q)
+    if m >= 3:
+        qdd[1:-1] = (q[2:] - 2 * q[1:-1] + q[:-2]) / dt**2
+        qdd[0], qdd[-1] = qdd[1], qdd[-2]
+    if m >= 4:
+        qddd[2:-1] = (q[3:] - 3 * q[2:-1] + 3 * q[1:-2] - q[:-3]) / dt**3
+        qddd[:2], qddd[-1] = qddd[2], qddd[-2]
+    return qd, qdd, qddd
+
+
+@dataclass(frozen=True)
+class TrajectoryPoint:
+    """The trajectory at one time.
+
+    Attributes:
+        t: time [s]; s: arc length [m]; v: TCP speed [m/s];
+        q, qd, qdd, qddd: (n,) joint position [rad], velocity [rad/s], acceleration
+            [rad/s^2] and jerk [rad/s^3].
+    """
+
+    t: float
+    s: float
+    v: float
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    qddd: np.ndarray
+
+
+@dataclass(frozen=True)
+class LimitCheck:
+    """Worst ratio to each limit, from the dense samples (<= 1 means the limit holds).
+
+    Attributes:
+        joint_velocity: (n,) max |qd| / limit per joint.
+        joint_acceleration: (n,) max |qdd| / limit per joint.
+        joint_jerk: (n,) max |qddd| / limit per joint, or ``None`` without a jerk limit.
+        speed: max TCP speed / desired speed.
+        worst_time: name of each ratio -> time of its worst sample [s].
+    """
+
+    joint_velocity: np.ndarray
+    joint_acceleration: np.ndarray
+    joint_jerk: np.ndarray | None
+    speed: float
+    worst_time: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def worst(self) -> float:
+        """The largest of all ratios."""
+        parts = [self.joint_velocity.max(), self.joint_acceleration.max(), self.speed]
+        if self.joint_jerk is not None:
+            parts.append(self.joint_jerk.max())
+        return float(max(parts))
+
+    def ok(self, tolerance: float = 1e-9) -> bool:
+        """True when every ratio is at most ``1 + tolerance``."""
+        return self.worst <= 1.0 + tolerance
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A time-stamped joint trajectory along the path.
+
+    Attributes:
+        t: (M,) times [s], ``t[k] = k dt``.
+        s: (M,) arc length of the nominal TCP position [m].
+        v: (M,) TCP speed along the path [m/s].
+        position: (M, 3) nominal TCP position on the path at ``s`` [m].
+        q: (M, n) joint positions [rad].
+        qd: (M, n) joint velocities [rad/s] (finite differences of ``q``).
+        qdd: (M, n) joint accelerations [rad/s^2].
+        qddd: (M, n) joint jerks [rad/s^3].
+        joint_names: the n joint names.
+        dt: sample period [s].
+    """
+
+    t: np.ndarray
+    s: np.ndarray
+    v: np.ndarray
+    position: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    qddd: np.ndarray
+    joint_names: tuple[str, ...]
+    dt: float
+
+    @classmethod
+    def from_samples(
+        cls,
+        t: np.ndarray,
+        s: np.ndarray,
+        v: np.ndarray,
+        position: np.ndarray,
+        q: np.ndarray,
+        joint_names: tuple[str, ...],
+        dt: float,
+    ) -> Trajectory:
+        """Build a trajectory from joint samples; the derivatives are finite differences."""
+        qd, qdd, qddd = finite_differences(q, dt)
+        return cls(t, s, v, position, q, qd, qdd, qddd, tuple(joint_names), float(dt))
+
+    @property
+    def duration(self) -> float:
+        """Total time [s]."""
+        return float(self.t[-1])
+
+    @property
+    def length(self) -> float:
+        """Path length covered [m]."""
+        return float(self.s[-1] - self.s[0])
+
+    def at_time(self, time: float) -> TrajectoryPoint:
+        """The trajectory at ``time`` [s], linearly interpolated between samples.
+
+        Times before 0 or after the end are clamped (the robot is at rest there).
+        """
+        tt = float(np.clip(time, self.t[0], self.t[-1]))
+        k = int(np.clip(np.searchsorted(self.t, tt, side="right") - 1, 0, len(self.t) - 2))
+        w = (tt - self.t[k]) / (self.t[k + 1] - self.t[k]) if len(self.t) > 1 else 0.0
+
+        def lerp(a: np.ndarray) -> np.ndarray:
+            return a[k] if len(a) == 1 else (1 - w) * a[k] + w * a[k + 1]
+
+        return TrajectoryPoint(
+            tt,
+            float(lerp(self.s)),
+            float(lerp(self.v)),
+            lerp(self.q),
+            lerp(self.qd),
+            lerp(self.qdd),
+            lerp(self.qddd),
+        )
+
+    def tcp_speed(self, robot=None) -> np.ndarray:
+        """(M,) TCP speed [m/s]: forward differences of FK(q) when a robot is given, else of s.
+
+        The last sample repeats the one before it.
+        """
+        if robot is None:
+            pos = self.position
+        else:
+            pos = robot.fk_positions(self.q)
+        if len(pos) < 2:
+            return np.zeros(len(pos))
+        sp = np.linalg.norm(np.diff(pos, axis=0), axis=1) / self.dt
+        return np.append(sp, sp[-1])
+
+    def check(self, limits: Limits, robot=None) -> LimitCheck:
+        """Worst ratio to every limit, joint by joint, on the dense samples.
+
+        Velocity uses both the forward and the central differences, acceleration and jerk
+        the differences of :func:`finite_differences`; the TCP speed comes from forward
+        kinematics of the joint samples when ``robot`` is given (else from ``s``).
+        """
+        fwd = np.abs(np.diff(self.q, axis=0)) / self.dt if len(self.q) > 1 else np.abs(self.qd)
+        vel = np.vstack([fwd, np.abs(self.qd)]) if len(fwd) else np.abs(self.qd)
+        times = {}
+
+        def worst(values: np.ndarray, limit: np.ndarray, name: str, t: np.ndarray) -> np.ndarray:
+            ratio = values / limit
+            if ratio.size:
+                j = np.unravel_index(np.argmax(ratio), ratio.shape)
+                times[name] = float(t[j[0]])
+            return ratio.max(axis=0) if ratio.size else np.zeros(len(limit))
+
+        tv = np.concatenate([self.t[:-1], self.t]) if len(fwd) else self.t
+        r_vel = worst(vel, limits.joint_velocity, "joint_velocity", tv)
+        r_acc = worst(np.abs(self.qdd), limits.joint_acceleration, "joint_acceleration", self.t)
+        r_jerk = None
+        if limits.joint_jerk is not None:
+            r_jerk = worst(np.abs(self.qddd), limits.joint_jerk, "joint_jerk", self.t)
+        sp = self.tcp_speed(robot)
+        times["speed"] = float(self.t[int(np.argmax(sp))])
+        return LimitCheck(r_vel, r_acc, r_jerk, float(sp.max() / limits.speed), times)
+
+    def fraction_at_speed(self, speed: float, level: float = 0.95) -> float:
+        """Fraction of the path length travelled at >= ``level`` x ``speed``."""
+        ds = np.diff(self.s)
+        fast = 0.5 * (self.v[1:] + self.v[:-1]) >= level * speed
+        total = ds.sum()
+        return float(ds[fast].sum() / total) if total > 0 else 0.0
