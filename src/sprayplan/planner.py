@@ -192,7 +192,7 @@ class Plan:
         trajectory: the verified output.
         joint_path: the IK solution along the path samples.
         limits: the limits planned for.
-        stages: intermediate speed profiles.
+        stages: intermediate speed profiles (``None`` for methods without stages).
         check: worst ratio to each limit on the final output.
         timings: planning time per stage [s].
         refinements: verify-and-tighten rounds used.
@@ -202,7 +202,7 @@ class Plan:
     trajectory: Trajectory
     joint_path: JointPath
     limits: Limits
-    stages: SpeedStages
+    stages: SpeedStages | None
     check: LimitCheck
     timings: dict[str, float]
     refinements: int
@@ -312,15 +312,16 @@ def time_profile(
 
     Returns:
         ``(t, s_t, v_t)``, each (M,): times [s], arc length [m], speed [m/s]; the robot is at
-        rest on the first and on the last two samples.
+        rest on the first two and on the last two samples.
     """
     t_k = timing.sample_times(s, v)
     t_out, s_out, v_out = timing.resample(t_k, s, v, dt)
     s_f = filters.causal_moving_average(s_out, window, s[0], s[-1])
     v_f = filters.causal_moving_average(v_out, window, 0.0, 0.0)
-    s_f = np.append(s_f, s[-1])
-    v_f = np.append(v_f, 0.0)
-    s_f[0], v_f[0] = s[0], 0.0
+    # one more rest sample at each end: the finite-difference velocity is zero there
+    s_f = np.concatenate([[s[0]], s_f, [s[-1]]])
+    v_f = np.concatenate([[0.0], v_f, [0.0]])
+    s_f[1], v_f[1] = s[0], 0.0
     return np.arange(len(s_f)) * dt, s_f, v_f
 
 
