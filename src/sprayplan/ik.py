@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv, dgetrs
 from scipy.spatial.transform import Rotation
 
 from .errors import IKError
@@ -95,6 +96,7 @@ class _Solver:
         self.settings = settings
         self.model, self.data, self.fid = robot.model, robot.data, robot.tcp_frame_id
         self.J = np.zeros((6, robot.n_joints))
+        self.square = robot.n_joints == 6
 
     def error(self, q: np.ndarray, p_t: np.ndarray, R_t: np.ndarray) -> np.ndarray:
         """Pose error at q; also leaves the Jacobian at q in ``self.J``."""
@@ -125,6 +127,41 @@ class _Solver:
         if biggest > self.settings.max_step:
             dq *= self.settings.max_step / biggest
         return dq
+
+    def fast_step(
+        self, q_prev: np.ndarray, p_t: np.ndarray, R_t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, int] | None:
+        """Predictor-corrector from the solution at the previous sample (the hot path).
+
+        The predictor is one Newton step with the previous sample's Jacobian; the corrector
+        reuses its LU factors (a chord iteration), which converges in one or two steps on a
+        densely sampled path. Returns ``None`` when it does not converge quickly or would
+        move further than ``branch_tol``; the caller then takes the robust path.
+        """
+        if self.square is False:
+            return None
+        M = self.data.oMf[self.fid]
+        dx = np.concatenate((p_t - M.translation, pin.log3(R_t @ M.rotation.T)))
+        lu, piv, dq, info = dgesv(self.J, dx)
+        if info != 0:
+            return None
+        q = q_prev + dq
+        moved = 0.0
+        tol_p2 = self.settings.position_tol**2
+        tol_r2 = self.settings.orientation_tol**2
+        for it in range(1, 4):
+            e = self.error(q, p_t, R_t)
+            ep, er = e[:3], e[3:]
+            if ep @ ep <= tol_p2 and er @ er <= tol_r2:
+                if abs(dq).max() > self.settings.max_joint_step or moved > self.settings.branch_tol:
+                    return None
+                return q, e, it
+            step, info = dgetrs(lu, piv, e)
+            if info != 0:
+                return None
+            moved += abs(step).max()
+            q = q + step
+        return None
 
     def converged(self, e: np.ndarray) -> bool:
         st = self.settings
@@ -173,7 +210,8 @@ def solve_pose(
 
 
 def _residual(e: np.ndarray) -> tuple[float, float]:
-    return float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+    ep, er = e[:3], e[3:]
+    return float(np.sqrt(ep @ ep)), float(np.sqrt(er @ er))
 
 
 def _raise_if_bad(
@@ -260,16 +298,29 @@ def solve_path(
 
     for k in range(m):
         if k > 0:
-            q, e, it = _continue(solver, robot, path, samples, k, Q[k - 1], P[k], mats[k])
+            fast = solver.fast_step(Q[k - 1], P[k], mats[k])
+            if fast is None:
+                solver.error(Q[k - 1], P[k - 1], mats[k - 1])  # back to the previous sample
+                fast = _continue(solver, robot, path, samples, k, Q[k - 1], P[k], mats[k])
+            q, e, it = fast
         jac[k] = solver.J
         Q[k] = q
         iterations[k] = it
         residual[k] = _residual(e)
         if progress is not None and (k % 256 == 0 or k == m - 1):
             progress(k + 1, m)
-    sigma = np.linalg.svd(jac, compute_uv=False)[:, -1]
-    # Eq. 8 at unit speed: q'(s) = J^+ x tangent (least squares also covers n != 6)
-    dq_ds = np.einsum("mij,mj->mi", np.linalg.pinv(jac), tangent)
+    outside = ~((Q >= robot.q_lower - 1e-9) & (Q <= robot.q_upper + 1e-9))
+    if outside.any():
+        k = int(np.flatnonzero(outside.any(axis=1))[0])
+        e = np.concatenate([residual[k, :1], np.zeros(2), residual[k, 1:], np.zeros(2)])
+        _raise_if_bad(robot, Q[k], e, True, k, float(samples.s[k]), samples.nearest_waypoint(samples.s[k]))
+    # smallest singular value from the eigenvalues of J J^T (cheaper than an SVD)
+    sigma = np.sqrt(np.maximum(np.linalg.eigvalsh(jac @ jac.transpose(0, 2, 1))[:, 0], 0.0))
+    # Eq. 8 at unit speed: q'(s) = J^-1 x tangent (least squares when n != 6)
+    if n == 6 and sigma.min() > 1e-12:
+        dq_ds = np.linalg.solve(jac, tangent[..., None])[..., 0]
+    else:
+        dq_ds = np.einsum("mij,mj->mi", np.linalg.pinv(jac), tangent)
     return JointPath(samples, Q, dq_ds, iterations, residual, sigma)
 
 
@@ -289,8 +340,7 @@ def _continue(
     # first-order predictor from the previous Jacobian
     q, e, total, ok = _predict_correct(solver, q_prev, p_t, R_t, st.max_iterations)
     if ok and np.max(np.abs(q - q_prev)) <= st.max_joint_step:
-        if robot.within_limits(q).all():
-            return q, e, total
+        return q, e, total
     # bisect the path step: continuation through intermediate poses
     solver.error(q_prev, *_pose_at(path, s_prev))  # restore J at q_prev
     q_cur, s_cur = q_prev, s_prev
@@ -317,8 +367,6 @@ def _continue(
             _raise_if_bad(robot, q_try, e, ok, k, float(s_goal), wp, sigma)
         solver.error(q_cur, *_pose_at(path, s_cur))
         h /= 2
-    if not robot.within_limits(q_cur).all():
-        _raise_if_bad(robot, q_cur, e, True, k, float(s_goal), samples.nearest_waypoint(s_goal))
     return q_cur, e, total
 
 

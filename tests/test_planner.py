@@ -1,0 +1,169 @@
+"""End-to-end acceptance of plan(): the paper's experiment, a jerk limit, a UR10, the stages.
+
+Every property is checked from the joint samples alone (tests/acceptance.py): forward
+kinematics of the output joints and finite differences at the output period.
+"""
+
+from __future__ import annotations
+
+import glob
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.spatial.transform import Rotation
+
+from acceptance import assert_acceptable, outside_check
+from sprayplan import planner
+from sprayplan.io import load_scenario
+from sprayplan.limits import Limits
+from sprayplan.path import CartesianPath
+from sprayplan.planner import Method, PlannerSettings, plan
+from sprayplan.robot import Robot
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "scenarios" / "paper_experiment.yaml"
+
+
+@pytest.fixture(scope="module")
+def paper():
+    scenario = load_scenario(PAPER)
+    result = plan(scenario.robot, scenario.path, scenario.limits, scenario.settings, scenario.seed_q)
+    return scenario, result
+
+
+def _check(scenario_robot, path, result, limits):
+    traj = result.trajectory
+    return outside_check(scenario_robot, traj.q, traj.position, traj.dt, limits, path.positions)
+
+
+def test_paper_experiment_meets_every_acceptance_criterion(paper):
+    scenario, result = paper
+    ratios = _check(scenario.robot, scenario.path, result, scenario.limits)
+    assert_acceptable(ratios)
+    # the planner's own check agrees with the outside one
+    assert result.check.joint_acceleration.max() == pytest.approx(
+        ratios.acceleration.max(), rel=0.02
+    )
+
+
+def test_paper_path_is_the_papers_raster(paper):
+    scenario, _ = paper
+    assert len(scenario.path.positions) == 17
+    assert scenario.path.length == pytest.approx(9.16, rel=0.01)
+    assert np.allclose(scenario.path.positions[:, 0], 2.0)  # plane 2.0 m from the base
+
+
+def test_paper_path_gives_the_planner_real_work(paper):
+    """At a constant 1 m/s some joint would need at least twice its acceleration limit."""
+    scenario, result = paper
+    qdd = np.diff(result.joint_path.q, 2, axis=0) / scenario.settings.sample_time**2
+    need = np.abs(qdd).max(axis=0) / scenario.limits.joint_acceleration
+    assert need.max() >= 2.0
+
+
+def test_paper_path_stays_clear_of_the_wrist_singularity(paper):
+    scenario, result = paper
+    angles = []
+    for q in result.joint_path.q[::10]:
+        dirs, _ = scenario.robot.joint_axes(q)
+        angles.append(np.degrees(np.arccos(min(1.0, abs(dirs[3] @ dirs[5])))))
+    assert min(angles) > 20.0, "axes 4 and 6 come close to parallel"
+
+
+def test_straight_strokes_run_at_the_desired_speed(paper):
+    """The middle of every stroke (waypoints 2, 6, 10, 14) is passed at full speed."""
+    scenario, result = paper
+    traj = result.trajectory
+    fk = scenario.robot.fk_positions(traj.q)
+    speed = np.linalg.norm(np.diff(fk, axis=0), axis=1) / traj.dt
+    for w in (2, 6, 10, 14):
+        k = int(np.argmin(np.linalg.norm(fk[:-1] - scenario.path.positions[w], axis=1)))
+        assert speed[k] >= 0.99 * scenario.limits.speed, f"stroke at waypoint {w}: {speed[k]}"
+
+
+def test_speed_is_reduced_only_where_a_joint_requires_it(paper):
+    """Wherever the constant-speed limit (Eq. 4) allows full speed over a wide neighbourhood,
+    the output runs at full speed."""
+    scenario, result = paper
+    st = result.stages
+    v_c = scenario.limits.speed
+    free = st.v_cap >= 0.999 * v_c
+    # neighbourhood: the distance needed to ramp from rest plus the filters' reach
+    margin = int(np.ceil(0.25 / (v_c * scenario.settings.sample_time)))
+    ok = np.convolve(~free, np.ones(2 * margin + 1), mode="same") == 0
+    traj = result.trajectory
+    v_at = np.interp(st.s[ok], traj.s, traj.v)
+    assert ok.sum() > 0.3 * len(ok)
+    assert v_at.min() >= 0.99 * v_c
+
+
+def test_stages_are_ordered(paper):
+    scenario, result = paper
+    st = result.stages
+    assert np.all(st.v_passes <= st.v_cap + 1e-12)
+    assert np.all(st.v_cap <= st.v_eq4 + 1e-12)
+    assert st.v_passes[0] == 0 and st.v_passes[-1] == 0
+    assert st.v_time[0] == 0 and st.v_time[-1] == 0
+    assert np.all(np.isfinite(st.v_time))
+    # time profile integrates to the path length
+    assert result.trajectory.s[-1] == pytest.approx(scenario.path.length, abs=1e-9)
+
+
+def test_jerk_limit_is_honoured(paper):
+    scenario, base = paper
+    robot = scenario.robot
+    limits = Limits.for_robot(
+        robot, 1.0, np.radians(540), joint_jerk=np.radians(10000.0)
+    )
+    result = planner.plan_joint_path(robot, scenario.path, base.joint_path, limits, scenario.settings)
+    ratios = _check(robot, scenario.path, result, limits)
+    assert_acceptable(ratios)
+    assert ratios.jerk.max() <= 1.0
+    # without the limit the same path has a higher peak jerk
+    free = outside_check(robot, base.trajectory.q, base.trajectory.position, 0.004, scenario.limits, scenario.path.positions)
+    assert np.abs(np.diff(base.trajectory.q, 3, axis=0)).max() > np.abs(np.diff(result.trajectory.q, 3, axis=0)).max()
+    assert free.acceleration.max() <= 1.01
+
+
+def test_paper_variant_respects_the_limits_too(paper):
+    scenario, base = paper
+    settings = PlannerSettings(method=Method.LOOKAHEAD_PAPER)
+    result = planner.plan_joint_path(
+        scenario.robot, scenario.path, base.joint_path, scenario.limits, settings
+    )
+    assert_acceptable(_check(scenario.robot, scenario.path, result, scenario.limits))
+    # the exact phase-plane passes are never slower than the paper's rule
+    assert base.trajectory.duration <= result.trajectory.duration * 1.005
+
+
+def test_planning_is_deterministic(paper):
+    scenario, base = paper
+    again = planner.plan_joint_path(
+        scenario.robot, scenario.path, base.joint_path, scenario.limits, scenario.settings
+    )
+    assert np.array_equal(again.trajectory.q, base.trajectory.q)
+
+
+def _ur10_urdf() -> str | None:
+    hits = glob.glob(
+        sysconfig.get_paths()["purelib"]
+        + "/cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur10_robot.urdf"
+    )
+    return hits[0] if hits else None
+
+
+@pytest.mark.skipif(_ur10_urdf() is None, reason="example-robot-data not installed")
+def test_ur10_from_example_robot_data():
+    robot = Robot.from_urdf(_ur10_urdf(), "tool0", pin.SE3(np.eye(3), np.array([0, 0, 0.1])))
+    P = np.array(
+        [[0.8, -0.4, 0.6], [0.8, 0.0, 0.62], [0.8, 0.4, 0.6], [0.8, 0.45, 0.5], [0.8, 0.0, 0.45]]
+    )
+    rots = Rotation.from_euler("xyz", [[0, 90, 0], [0, 90, 0], [0, 80, 10], [0, 90, 0], [0, 90, 0]], degrees=True)
+    path = CartesianPath(P, rots)
+    limits = Limits.for_robot(robot, 0.5, np.radians(300), joint_jerk=np.radians(8000))
+    seed = np.radians([-51.5, -70.4, 79.9, -189.5, -38.5, 90.0])
+    result = plan(robot, path, limits, seed_q=seed)
+    assert_acceptable(_check(robot, path, result, limits))
