@@ -340,6 +340,20 @@ def build_trajectory(
     return Trajectory.from_samples(t, s, v, path.position(s), q, robot.joint_names, dt)
 
 
+def _check_moving(s: np.ndarray, v: np.ndarray, speed: float, joint_path: JointPath) -> None:
+    """Raise where the profile stops inside the path (a singular or unreachable stretch)."""
+    slow = np.flatnonzero(v[1:-1] < 1e-6 * speed)
+    if len(slow):
+        k = int(slow[0]) + 1
+        wp = joint_path.samples.nearest_waypoint(float(s[k]))
+        raise PlanningError(
+            f"the speed falls to zero at sample {k} (s = {s[k]:.4f} m, near waypoint {wp}): "
+            f"a joint would need an unbounded velocity or acceleration there (singular "
+            f"configuration? smallest Jacobian singular value "
+            f"{joint_path.min_sigma[k]:.2g})"
+        )
+
+
 # ---------------------------------------------------------------------- refinement
 def _required_scale(traj: Trajectory, limits: Limits) -> np.ndarray:
     """Per output sample, the factor on ``x = v^2`` that would bring every ratio to <= 1."""
@@ -407,9 +421,13 @@ def plan_joint_path(
     settings = settings or PlannerSettings()
     timings = {} if timings is None else timings
     s = joint_path.s
+    if len(s) < 3:
+        raise PlanningError("the path needs at least 3 samples; use a shorter sample_time")
     clock = time.perf_counter()
     spline = joint_spline(joint_path)
-    lim = speed_limits(joint_path, spline, limits, settings.sample_time, settings.margin)
+    # T of Eqs. 2-4 from the actual step (shorter than speed * sample_time on tiny paths)
+    sample_time = min(settings.sample_time, float(s[1] - s[0]) / limits.speed)
+    lim = speed_limits(joint_path, spline, limits, sample_time, settings.margin)
     a_plan = limits.joint_acceleration * settings.margin
     sig = lookahead.significant_points(lim.v_eq4, settings.significant_spacing)
     timings["limits"] = time.perf_counter() - clock
@@ -439,6 +457,7 @@ def plan_joint_path(
         )
         t1 = time.perf_counter()
         v_space = np.minimum(space_filter(v_pass, settings.space_half_width), lim.v_cap)
+        _check_moving(s, v_space, limits.speed, joint_path)
         t2 = time.perf_counter()
         t_out, s_out, v_out = time_profile(s, v_space, dt, window)
         t3 = time.perf_counter()
@@ -503,7 +522,10 @@ def plan(
         )
     timings: dict[str, float] = {}
     clock = time.perf_counter()
-    samples = path.sample(limits.speed * settings.sample_time)
+    # Eq. 1; a path shorter than four steps gets four shorter ones (a rest-to-rest motion
+    # needs interior samples)
+    ds = min(limits.speed * settings.sample_time, path.length / 4)
+    samples = path.sample(ds)
     timings["sampling"] = time.perf_counter() - clock
     clock = time.perf_counter()
     ik_progress = None if progress is None else (lambda done, total: progress("ik", done / total))

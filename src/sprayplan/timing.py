@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import PlanningError
+
 __all__ = ["sample_times", "resample"]
 
 _MIN_SPEED = 1e-9  # m/s: floor for interior samples, so no step takes forever
+_MAX_OUTPUT_SAMPLES = 2e7
 
 
 def sample_times(s: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -43,6 +46,11 @@ def resample(
     Returns:
         ``(t_out, s_out, v_out)``, each (M,).
     """
+    if not np.isfinite(t[-1]) or t[-1] / dt > _MAX_OUTPUT_SAMPLES:
+        raise PlanningError(
+            f"the trajectory would last {t[-1]:.3g} s, over {_MAX_OUTPUT_SAMPLES:.0e} output "
+            f"samples at output_dt = {dt} s"
+        )
     n_out = int(np.ceil(t[-1] / dt - 1e-9)) + 1
     t_out = np.arange(n_out) * dt
     k = np.clip(np.searchsorted(t, t_out, side="right") - 1, 0, len(t) - 2)
