@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.interpolate import CubicSpline
 from scipy.linalg.lapack import dgesv, dgetrs
 from scipy.spatial.transform import Rotation
 
@@ -26,7 +27,7 @@ from .errors import IKError
 from .path import CartesianPath, PathSamples
 from .robot import Robot
 
-__all__ = ["IKSettings", "JointPath", "solve_pose", "solve_path"]
+__all__ = ["IKSettings", "JointPath", "solve_pose", "solve_path", "refine_joint_path"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,12 @@ class JointPath:
     def s(self) -> np.ndarray:
         """(m,) arc length of each sample [m]."""
         return self.samples.s
+
+    def spline(self) -> CubicSpline:
+        """C2 cubic spline (not-a-knot) of the joint positions over arc length."""
+        if len(self.s) < 4:  # not-a-knot needs 4 points; so short a path is nearly linear
+            return CubicSpline(self.s, self.q, bc_type="natural")
+        return CubicSpline(self.s, self.q)
 
 
 class _Solver:
@@ -389,3 +396,78 @@ def _pose_at(path: CartesianPath, s: float) -> tuple[np.ndarray, np.ndarray]:
     p, R = path.pose(np.array([s]))
     rot: Rotation = R
     return p[0], rot.as_matrix()[0]
+
+
+def refine_joint_path(
+    robot: Robot,
+    path: CartesianPath,
+    joint_path: JointPath,
+    tolerance: float = 2e-5,
+    settings: IKSettings | None = None,
+    max_rounds: int = 12,
+) -> JointPath:
+    """Add IK samples where the joint spline strays from the path between samples.
+
+    The output joints come from :meth:`JointPath.spline`; between two samples its forward
+    kinematics can leave the Cartesian path where the joints turn sharply (a tight turn, a
+    reversal of direction, a near-singular stretch). Each round checks the midpoint of every
+    step and solves the IK there where the TCP would be more than ``tolerance`` [m] (or
+    ``tolerance`` per metre in orientation [rad]) off; the new samples make the grid uneven
+    only where it has to be.
+
+    Returns:
+        ``joint_path`` itself when nothing needed refining, else a denser joint path.
+    """
+    settings = settings or IKSettings()
+    solver = _Solver(robot, settings)
+    for _ in range(max_rounds):
+        s = joint_path.s
+        mid = 0.5 * (s[1:] + s[:-1])
+        q_mid = joint_path.spline()(mid)
+        p_mid, R_mid = path.pose(mid)
+        fk = robot.fk_positions(q_mid)
+        bad = np.flatnonzero(np.linalg.norm(fk - p_mid, axis=1) > tolerance)
+        if len(bad) == 0:
+            return joint_path
+        mats = R_mid.as_matrix()
+        q_new = np.empty((len(bad), robot.n_joints))
+        res_new = np.empty((len(bad), 2))
+        for i, j in enumerate(bad):
+            q, e, _, ok = solver.solve(q_mid[j], p_mid[j], mats[j], settings.max_iterations)
+            if not ok or np.max(np.abs(q - q_mid[j])) > settings.max_joint_step:
+                q, e, _, ok = solver.solve(joint_path.q[j], p_mid[j], mats[j], settings.max_iterations)
+            if not ok:
+                wp = joint_path.samples.nearest_waypoint(float(mid[j]))
+                _raise_if_bad(robot, q, e, ok, int(j), float(mid[j]), wp)
+            q_new[i] = q
+            res_new[i] = _residual(e)
+        joint_path = _merge(robot, path, joint_path, mid[bad], q_new, res_new)
+    return joint_path
+
+
+def _merge(
+    robot: Robot,
+    path: CartesianPath,
+    jp: JointPath,
+    s_new: np.ndarray,
+    q_new: np.ndarray,
+    res_new: np.ndarray,
+) -> JointPath:
+    """A joint path with the samples (s_new, q_new) inserted in order."""
+    s_all = np.concatenate([jp.s, s_new])
+    order = np.argsort(s_all, kind="stable")
+    samples = path.samples_at(s_all[order])
+    q = np.concatenate([jp.q, q_new])[order]
+    jac = np.array([robot.jacobian(qk) for qk in q_new])
+    tangent_new = path.tangent(path.u_of_s(s_new))
+    dq_new = np.array([np.linalg.lstsq(J, tv, rcond=None)[0] for J, tv in zip(jac, tangent_new)])
+    sig_new = np.array([np.linalg.svd(J, compute_uv=False)[-1] for J in jac])
+    it_new = np.ones(len(s_new), dtype=int)
+    return JointPath(
+        samples,
+        q,
+        np.concatenate([jp.dq_ds, dq_new])[order],
+        np.concatenate([jp.iterations, it_new])[order],
+        np.concatenate([jp.residual, res_new])[order],
+        np.concatenate([jp.min_sigma, sig_new])[order],
+    )

@@ -196,8 +196,14 @@ class CartesianPath:
             s = np.append(s, self.length)
         else:
             s[-1] = self.length
+        return self.samples_at(s)
+
+    def samples_at(self, s: np.ndarray) -> PathSamples:
+        """Samples at the given increasing arc lengths ``s`` (m,) [m], first 0, last the length."""
+        s = np.asarray(s, dtype=float)
         u = self.u_of_s(s)
-        u[0], u[-1] = 0.0, self.u_waypoints[-1]
+        u[s <= 0.0] = 0.0
+        u[s >= self.length] = self.u_waypoints[-1]
         return PathSamples(
             s=s,
             u=u,

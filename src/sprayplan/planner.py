@@ -38,7 +38,7 @@ from scipy.interpolate import CubicSpline
 
 from . import filters, lookahead, timing
 from .errors import PlanningError
-from .ik import IKSettings, JointPath, solve_path
+from .ik import IKSettings, JointPath, refine_joint_path, solve_path
 from .limits import Limits
 from .path import CartesianPath
 from .robot import Robot
@@ -241,10 +241,7 @@ class Plan:
 # ---------------------------------------------------------------------- stages
 def joint_spline(joint_path: JointPath) -> CubicSpline:
     """C2 cubic spline (not-a-knot) of the joint positions over arc length."""
-    s, q = joint_path.s, joint_path.q
-    if len(s) < 4:  # CubicSpline's not-a-knot needs 4 points; a short path is nearly linear
-        return CubicSpline(s, q, bc_type="natural")
-    return CubicSpline(s, q)
+    return joint_path.spline()
 
 
 def speed_limits(
@@ -530,6 +527,7 @@ def plan(
     clock = time.perf_counter()
     ik_progress = None if progress is None else (lambda done, total: progress("ik", done / total))
     joint_path = solve_path(robot, path, samples, seed_q, settings.ik, ik_progress)
+    joint_path = refine_joint_path(robot, path, joint_path, settings=settings.ik)
     timings["ik"] = time.perf_counter() - clock
     if progress is not None:
         progress("profile", 0.0)
