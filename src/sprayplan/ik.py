@@ -135,41 +135,6 @@ class _Solver:
             dq *= self.settings.max_step / biggest
         return dq
 
-    def fast_step(
-        self, q_prev: np.ndarray, p_t: np.ndarray, R_t: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, int] | None:
-        """Predictor-corrector from the solution at the previous sample (the hot path).
-
-        The predictor is one Newton step with the previous sample's Jacobian; the corrector
-        reuses its LU factors (a chord iteration), which converges in one or two steps on a
-        densely sampled path. Returns ``None`` when it does not converge quickly or would
-        move further than ``branch_tol``; the caller then takes the robust path.
-        """
-        if self.square is False:
-            return None
-        M = self.data.oMf[self.fid]
-        dx = np.concatenate((p_t - M.translation, pin.log3(R_t @ M.rotation.T)))
-        lu, piv, dq, info = dgesv(self.J, dx)
-        if info != 0:
-            return None
-        q = q_prev + dq
-        moved = 0.0
-        tol_p2 = self.settings.position_tol**2
-        tol_r2 = self.settings.orientation_tol**2
-        for it in range(1, 4):
-            e = self.error(q, p_t, R_t)
-            ep, er = e[:3], e[3:]
-            if ep @ ep <= tol_p2 and er @ er <= tol_r2:
-                if abs(dq).max() > self.settings.max_joint_step or moved > self.settings.branch_tol:
-                    return None
-                return q, e, it
-            step, info = dgetrs(lu, piv, e)
-            if info != 0:
-                return None
-            moved += abs(step).max()
-            q = q + step
-        return None
-
     def converged(self, e: np.ndarray) -> bool:
         st = self.settings
         return bool(
@@ -303,19 +268,39 @@ def solve_path(
     q, e, it, ok = solver.solve(q0, P[0], mats[0], 10 * settings.max_iterations)
     _raise_if_bad(robot, q, e, ok, 0, 0.0, samples.nearest_waypoint(0.0))
 
-    for k in range(m):
-        if k > 0:
-            fast = solver.fast_step(Q[k - 1], P[k], mats[k])
-            if fast is None:
-                solver.error(Q[k - 1], P[k - 1], mats[k - 1])  # back to the previous sample
-                fast = _continue(solver, robot, path, samples, k, Q[k - 1], P[k], mats[k])
-            q, e, it = fast
+    Q[0], jac[0], iterations[0], residual[0] = q, solver.J, it, _residual(e)
+    # The hot loop, one FK + Jacobian and one LU per sample: at the predictor q_pred of
+    # sample k, the Jacobian's LU gives both the Newton correction to sample k and the
+    # predictor step to sample k + 1. Residuals are verified for all samples afterwards.
+    q_pred = q + solver.step(_pose_error(solver, P[1], mats[1])) if m > 1 else q
+    robust = False
+    for k in range(1, m):
+        if robust:  # the previous sample took the robust path: data is at Q[k - 1]
+            q_pred = Q[k - 1] + solver.step(_pose_error(solver, P[k], mats[k]))
+        e = solver.error(q_pred, P[k], mats[k])
+        rhs = e if k == m - 1 else np.column_stack((e, _pose_error(solver, P[k + 1], mats[k + 1])))
+        _, _, x, info = dgesv(solver.J, rhs)
+        corr = x if x.ndim == 1 else x[:, 0]
+        q_k = q_pred + corr
+        robust = (
+            info != 0
+            or abs(corr).max() > settings.branch_tol
+            or abs(q_k - Q[k - 1]).max() > settings.max_joint_step
+        )
+        if robust:
+            solver.error(Q[k - 1], P[k - 1], mats[k - 1])
+            q_k, e, it = _continue(solver, robot, path, samples, k, Q[k - 1], P[k], mats[k])
+            iterations[k] = it
+            residual[k] = _residual(e)
+        else:
+            iterations[k] = 1
+            if x.ndim > 1:
+                q_pred = q_pred + x[:, 1]
+        Q[k] = q_k
         jac[k] = solver.J
-        Q[k] = q
-        iterations[k] = it
-        residual[k] = _residual(e)
         if progress is not None and (k % 256 == 0 or k == m - 1):
             progress(k + 1, m)
+    _verify(solver, robot, samples, Q, iterations, residual, P, mats)
     outside = ~((Q >= robot.q_lower - 1e-9) & (Q <= robot.q_upper + 1e-9))
     if outside.any():
         k = int(np.flatnonzero(outside.any(axis=1))[0])
@@ -329,6 +314,45 @@ def solve_path(
     else:
         dq_ds = np.einsum("mij,mj->mi", np.linalg.pinv(jac), tangent)
     return JointPath(samples, Q, dq_ds, iterations, residual, sigma)
+
+
+def _pose_error(solver: _Solver, p_t: np.ndarray, R_t: np.ndarray) -> np.ndarray:
+    """Pose error from the configuration whose FK is in ``solver.data`` to the target."""
+    M = solver.data.oMf[solver.fid]
+    return np.concatenate((p_t - M.translation, pin.log3(R_t @ M.rotation.T)))
+
+
+def _verify(
+    solver: _Solver,
+    robot: Robot,
+    samples: PathSamples,
+    Q: np.ndarray,
+    iterations: np.ndarray,
+    residual: np.ndarray,
+    P: np.ndarray,
+    mats: np.ndarray,
+) -> None:
+    """Check every sample's residual by FK; polish the few that miss the tolerance."""
+    model, data, fid = robot.model, robot.data, robot.tcp_frame_id
+    pos = np.empty((len(Q), 3))
+    rot = np.empty((len(Q), 3, 3))
+    for k, qk in enumerate(Q):
+        pin.forwardKinematics(model, data, qk)
+        M = pin.updateFramePlacement(model, data, fid)
+        pos[k] = M.translation
+        rot[k] = M.rotation
+    err_p = np.linalg.norm(P - pos, axis=1)
+    err_r = Rotation.from_matrix(mats @ rot.transpose(0, 2, 1)).magnitude()
+    residual[:, 0], residual[:, 1] = err_p, err_r
+    st = solver.settings
+    for k in np.flatnonzero((err_p > st.position_tol) | (err_r > st.orientation_tol)):
+        q, e, it, ok = solver.solve(Q[k], P[k], mats[k], st.max_iterations)
+        if not ok or abs(q - Q[k]).max() > st.branch_tol:
+            wp = samples.nearest_waypoint(float(samples.s[k]))
+            _raise_if_bad(robot, q, e, ok, int(k), float(samples.s[k]), wp)
+        Q[k] = q
+        iterations[k] += it
+        residual[k] = _residual(e)
 
 
 def _continue(
