@@ -122,14 +122,14 @@ def significant_points(v: np.ndarray, spacing: int) -> np.ndarray:
 
 def _affine_bounds_forward(
     dq: np.ndarray, ddq: np.ndarray, a: np.ndarray
-) -> tuple[list[list[float]], list[list[float]]]:
-    """Per sample, the path acceleration bound ``u_hi(x) = min_i (A_i - B_i x)``."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample, the path acceleration bound ``u_hi(x) = min_i (A_i - B_i x)``: (A, B)."""
     mag = np.abs(dq)
     active = mag > _TINY
     with np.errstate(divide="ignore", invalid="ignore"):
         A = np.where(active, a / mag, np.inf)
         B = np.where(active, ddq / np.where(active, dq, 1.0), 0.0)
-    return A.tolist(), B.tolist()
+    return A, B
 
 
 def forward_pass(
@@ -160,18 +160,29 @@ def forward_pass(
     """
     a = np.broadcast_to(np.asarray(acceleration_limit, dtype=float), np.shape(dq))
     A, B = _affine_bounds_forward(dq, ddq, a)
-    ds2 = (2.0 * np.diff(s)).tolist()
-    cap = np.asarray(x_cap, dtype=float).tolist()
-    x = [0.0] * len(cap)
-    xk = min(float(x_start), cap[0])
-    x[0] = xk
-    for k in range(len(cap) - 1):
-        u_hi = min([ai - bi * xk for ai, bi in zip(A[k], B[k])])
-        nxt = xk + ds2[k] * u_hi
-        c = cap[k + 1]
-        xk = c if nxt > c else (nxt if nxt > 0.0 else 0.0)
-        x[k + 1] = xk
-    return np.array(x)
+    ds2 = 2.0 * np.diff(s)
+    cap = np.asarray(x_cap, dtype=float)
+    m = len(cap)
+    x = cap.copy()
+    x[0] = min(float(x_start), cap[0])
+    # where the cap itself cannot be followed (the ramps start there); elsewhere x = cap
+    with np.errstate(invalid="ignore"):
+        reach = cap[:-1] + ds2 * np.min(A[:-1] - B[:-1] * cap[:-1, None], axis=1)
+    starts = np.flatnonzero(~(reach >= cap[1:]))
+    k = 0 if x[0] < cap[0] else (int(starts[0]) if len(starts) else m - 1)
+    while k < m - 1:
+        xk = float(x[k])
+        while k < m - 1:  # walk the ramp until it meets the cap
+            Ak, Bk = A[k].tolist(), B[k].tolist()
+            nxt = xk + ds2[k] * min([ai - bi * xk for ai, bi in zip(Ak, Bk)])
+            k += 1
+            if nxt >= cap[k]:
+                break
+            xk = nxt if nxt > 0.0 else 0.0
+            x[k] = xk
+        i = np.searchsorted(starts, k)
+        k = int(starts[i]) if i < len(starts) else m - 1
+    return x
 
 
 def backward_pass(
@@ -199,18 +210,29 @@ def backward_pass(
     mag = np.abs(c)
     active = mag > _TINY
     with np.errstate(divide="ignore", invalid="ignore"):
-        A = np.where(active, a / mag, np.inf).tolist()
+        A = np.where(active, a / mag, np.inf)
         B = np.where(active, -np.sign(c) * dq[:-1] / (h2 * np.where(active, mag, 1.0)), 0.0)
-    Bl = B.tolist()
-    out = np.asarray(x, dtype=float).tolist()
-    xk1 = min(float(x_end), out[-1])
-    out[-1] = xk1
-    for k in range(len(out) - 2, -1, -1):
-        hi = min([ai + bi * xk1 for ai, bi in zip(A[k], Bl[k])])
-        cur = out[k]
-        xk1 = cur if cur < hi else (hi if hi > 0.0 else 0.0)
-        out[k] = xk1
-    return np.array(out)
+    x = np.asarray(x, dtype=float)
+    out = x.copy()
+    m = len(x)
+    out[-1] = min(float(x_end), x[-1])
+    # where x_k is too high for the x_{k+1} that follows (a ramp ends there); elsewhere kept
+    with np.errstate(invalid="ignore"):
+        hi_all = np.min(A + B * x[1:, None], axis=1)
+    ends = np.flatnonzero(~(hi_all >= x[:-1]))
+    k = m - 2 if out[-1] < x[-1] else (int(ends[-1]) if len(ends) else -1)
+    while k >= 0:
+        xk1 = float(out[k + 1])
+        while k >= 0:  # walk the ramp leftwards until it meets the profile
+            hi = min([ai + bi * xk1 for ai, bi in zip(A[k].tolist(), B[k].tolist())])
+            if hi >= x[k]:
+                break
+            xk1 = hi if hi > 0.0 else 0.0
+            out[k] = xk1
+            k -= 1
+        i = int(np.searchsorted(ends, k)) - 1  # the next ramp end to the left of k
+        k = int(ends[i]) if i >= 0 else -1
+    return out
 
 
 def paper_passes(

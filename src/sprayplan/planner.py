@@ -42,7 +42,7 @@ from .ik import IKSettings, JointPath, refine_joint_path, solve_path
 from .limits import Limits
 from .path import CartesianPath
 from .robot import Robot
-from .trajectory import LimitCheck, Trajectory
+from .trajectory import LimitCheck, Trajectory, finite_differences
 
 __all__ = [
     "Method",
@@ -352,23 +352,28 @@ def _check_moving(s: np.ndarray, v: np.ndarray, speed: float, joint_path: JointP
 
 
 # ---------------------------------------------------------------------- refinement
-def _required_scale(traj: Trajectory, limits: Limits) -> np.ndarray:
-    """Per output sample, the factor on ``x = v^2`` that would bring every ratio to <= 1."""
-    r_acc = np.max(np.abs(traj.qdd) / limits.joint_acceleration, axis=1)
-    fwd = np.abs(np.diff(traj.q, axis=0)) / traj.dt
-    r_vel = np.max(np.maximum(np.abs(traj.qd), np.vstack([fwd, fwd[-1:]])) / limits.joint_velocity, axis=1)
-    f = np.ones(len(traj.t))
+def _required_scale(q: np.ndarray, v: np.ndarray, dt: float, limits: Limits) -> np.ndarray:
+    """Per output sample, the factor on ``x = v^2`` that would bring every ratio to <= 1.
+
+    Args:
+        q: (M, n) output joint positions [rad]; v: (M,) output speed [m/s]; dt: period [s].
+    """
+    qd, qdd, qddd = finite_differences(q, dt)
+    r_acc = np.max(np.abs(qdd) / limits.joint_acceleration, axis=1)
+    fwd = np.abs(np.diff(q, axis=0)) / dt
+    r_vel = np.max(np.maximum(np.abs(qd), np.vstack([fwd, fwd[-1:]])) / limits.joint_velocity, axis=1)
+    f = np.ones(len(q))
     bad = r_acc > 1.0
     f[bad] = np.minimum(f[bad], 1.0 / r_acc[bad])
     bad = r_vel > 1.0
     f[bad] = np.minimum(f[bad], 1.0 / r_vel[bad] ** 2)
     if limits.joint_jerk is not None:
-        r_j = np.max(np.abs(traj.qddd) / limits.joint_jerk, axis=1)
+        r_j = np.max(np.abs(qddd) / limits.joint_jerk, axis=1)
         # the jerk finite difference at sample j spans j-2..j+1
         r_j = np.maximum(r_j, np.concatenate([r_j[1:], [0.0]]))
         bad = r_j > 1.0
         f[bad] = np.minimum(f[bad], r_j[bad] ** (-2.0 / 3.0))
-    sp = traj.v / limits.speed
+    sp = v / limits.speed
     bad = sp > 1.0
     f[bad] = np.minimum(f[bad], 1.0 / sp[bad] ** 2)
     return f
@@ -379,7 +384,7 @@ def _tighten(
     accel_scale: np.ndarray,
     v_space: np.ndarray,
     s_samples: np.ndarray,
-    traj: Trajectory,
+    s_out: np.ndarray,
     factor: np.ndarray,
     reach_back: float,
     reach_ahead: float,
@@ -393,8 +398,8 @@ def _tighten(
     """
     need = np.ones(len(s_samples))
     bad = np.flatnonzero(factor < 1.0)
-    lo = np.searchsorted(s_samples, traj.s[bad] - reach_back, side="left")
-    hi = np.searchsorted(s_samples, traj.s[bad] + reach_ahead, side="right")
+    lo = np.searchsorted(s_samples, s_out[bad] - reach_back, side="left")
+    hi = np.searchsorted(s_samples, s_out[bad] + reach_ahead, side="right")
     for j, a, b in zip(bad, lo, hi):
         need[a:b] = np.minimum(need[a:b], factor[j])
     hit = need < 1.0
@@ -458,8 +463,8 @@ def plan_joint_path(
         t2 = time.perf_counter()
         t_out, s_out, v_out = time_profile(s, v_space, dt, window)
         t3 = time.perf_counter()
-        traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt)
-        factor = _required_scale(traj, limits)
+        q_out = spline(np.clip(s_out, 0.0, path.length))
+        factor = _required_scale(q_out, v_out, dt, limits)
         t4 = time.perf_counter()
         timings["passes"] += t1 - t0
         timings["space_filter"] += t2 - t1
@@ -472,11 +477,14 @@ def plan_joint_path(
             worst = 1.0 / float(factor.min())
             raise PlanningError(
                 f"could not meet every limit after {settings.max_refinements} refinements "
-                f"(worst remaining ratio {worst:.4f} at t = {traj.t[int(np.argmin(factor))]:.3f} s)"
+                f"(worst remaining ratio {worst:.4f} at t = {t_out[int(np.argmin(factor))]:.3f} s)"
             )
         v_cap, accel_scale = _tighten(
-            v_cap, accel_scale, v_space, s, traj, factor, reach_back, reach_ahead
+            v_cap, accel_scale, v_space, s, s_out, factor, reach_back, reach_ahead
         )
+    t5 = time.perf_counter()
+    traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt)
+    timings["output"] += time.perf_counter() - t5
     t5 = time.perf_counter()
     check = traj.check(limits, robot)
     timings["check"] = time.perf_counter() - t5
