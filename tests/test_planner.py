@@ -94,6 +94,7 @@ def test_speed_is_reduced_only_where_a_joint_requires_it(paper):
     # neighbourhood: the distance needed to ramp from rest plus the filters' reach
     margin = int(np.ceil(0.25 / (v_c * scenario.settings.sample_time)))
     ok = np.convolve(~free, np.ones(2 * margin + 1), mode="same") == 0
+    ok[:margin] = ok[-margin:] = False  # the start and stop ramps from rest
     traj = result.trajectory
     v_at = np.interp(st.s[ok], traj.s, traj.v)
     assert ok.sum() > 0.3 * len(ok)

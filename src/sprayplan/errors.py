@@ -79,7 +79,7 @@ class IKError(SprayPlanError):
             f"IK failed at sample {sample_index} (s = {arc_length:.4f} m, "
             f"near waypoint {waypoint_index})"
         )
-        what = f"cause: {cause}" + (f" of joint {joint}" if joint else "")
+        what = f"cause: {cause}" + (f" of {joint}" if joint else "")
         res = f"residual {residual[0] * 1e3:.3g} mm / {residual[1]:.3g} rad"
         msg = f"{where}: {what}; {res}"
         if detail:

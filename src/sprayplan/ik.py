@@ -196,11 +196,8 @@ def _raise_if_bad(
     waypoint: int,
     sigma: float | None = None,
 ) -> None:
-    if not ok:
-        joint = _limit_joint(robot, q, tol=1e-3)
-        if joint is not None:
-            cause, who, detail = "joint limit", joint, "the pose is reachable only past this limit"
-        elif sigma is not None and sigma < 1e-3:
+    if not ok:  # Newton ignores the limits: no convergence means out of reach (or singular)
+        if sigma is not None and sigma < 1e-3:
             cause, who, detail = "singularity", None, f"Jacobian singular (sigma_min {sigma:.2g})"
         else:
             cause, who, detail = "reach", None, "the pose is out of the robot's reach"
@@ -300,7 +297,7 @@ def solve_path(
         jac[k] = solver.J
         if progress is not None and (k % 256 == 0 or k == m - 1):
             progress(k + 1, m)
-    _verify(solver, robot, samples, Q, iterations, residual, P, mats)
+    _verify(solver, robot, samples, Q, iterations, residual, P, mats, jac)
     outside = ~((Q >= robot.q_lower - 1e-9) & (Q <= robot.q_upper + 1e-9))
     if outside.any():
         k = int(np.flatnonzero(outside.any(axis=1))[0])
@@ -331,14 +328,19 @@ def _verify(
     residual: np.ndarray,
     P: np.ndarray,
     mats: np.ndarray,
+    jac: np.ndarray,
 ) -> None:
-    """Check every sample's residual by FK; polish the few that miss the tolerance."""
+    """Check every sample's residual by FK; polish the few that miss the tolerance.
+
+    Also fills ``jac`` (m, 6, n) with the Jacobian at each solved configuration.
+    """
     model, data, fid = robot.model, robot.data, robot.tcp_frame_id
     pos = np.empty((len(Q), 3))
     rot = np.empty((len(Q), 3, 3))
+    world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     for k, qk in enumerate(Q):
-        pin.forwardKinematics(model, data, qk)
-        M = pin.updateFramePlacement(model, data, fid)
+        jac[k] = pin.computeFrameJacobian(model, data, qk, fid, world)
+        M = data.oMf[fid]
         pos[k] = M.translation
         rot[k] = M.rotation
     err_p = np.linalg.norm(P - pos, axis=1)
@@ -351,6 +353,7 @@ def _verify(
             wp = samples.nearest_waypoint(float(samples.s[k]))
             _raise_if_bad(robot, q, e, ok, int(k), float(samples.s[k]), wp)
         Q[k] = q
+        jac[k] = solver.J
         iterations[k] += it
         residual[k] = _residual(e)
 

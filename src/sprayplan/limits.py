@@ -6,6 +6,7 @@ arrays are stored read-only. Degrees appear only in the scenario file's ``*_deg`
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -50,7 +51,10 @@ class Limits:
     joint_jerk: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.speed, (int, float)) and np.isfinite(self.speed)):
+        if isinstance(self.speed, bool) or not isinstance(self.speed, numbers.Real):
+            raise ScenarioError("speed", self.speed, "must be a number [m/s]")
+        object.__setattr__(self, "speed", float(self.speed))
+        if not np.isfinite(self.speed):
             raise ScenarioError("speed", self.speed, "must be a finite number [m/s]")
         if not self.speed > 0:
             raise ScenarioError("speed", self.speed, "must be > 0 [m/s]")
@@ -90,7 +94,7 @@ class Limits:
         n = robot.n_joints
         qd = robot.qd_max if joint_velocity is None else joint_velocity
         return cls(
-            speed=float(speed) if isinstance(speed, (int, float)) else speed,
+            speed=speed,
             joint_acceleration=_per_joint("joint_acceleration", joint_acceleration, n),
             joint_velocity=_per_joint("joint_velocity", qd, n),
             joint_jerk=None if joint_jerk is None else _per_joint("joint_jerk", joint_jerk, n),

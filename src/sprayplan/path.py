@@ -42,6 +42,8 @@ class PathSamples:
         tangent: (m, 6) pose derivative with respect to ``s``: unit direction [-] then
             angular rate [rad/m], base-frame axes (the twist at unit speed).
         waypoint_s: (n,) arc length of each waypoint [m].
+        waypoint_numbers: (n,) number of each waypoint in the caller's list (0-based; a
+            dropped repeat leaves a gap).
     """
 
     s: np.ndarray
@@ -50,13 +52,14 @@ class PathSamples:
     rotation: Rotation
     tangent: np.ndarray
     waypoint_s: np.ndarray
+    waypoint_numbers: np.ndarray
 
     def __len__(self) -> int:
         return len(self.s)
 
     def nearest_waypoint(self, s: float) -> int:
-        """Index of the waypoint nearest (in arc length) to ``s``."""
-        return int(np.argmin(np.abs(self.waypoint_s - s)))
+        """Number (in the caller's list) of the waypoint nearest in arc length to ``s``."""
+        return int(self.waypoint_numbers[np.argmin(np.abs(self.waypoint_s - s))])
 
 
 class CartesianPath:
@@ -211,4 +214,5 @@ class CartesianPath:
             rotation=self._rot(u),
             tangent=self.tangent(u),
             waypoint_s=self.s_of_u(self.u_waypoints),
+            waypoint_numbers=self.waypoint_indices,
         )

@@ -58,6 +58,7 @@ __all__ = [
     "build_trajectory",
     "plan",
     "plan_joint_path",
+    "solve_joint_path",
 ]
 
 
@@ -123,6 +124,8 @@ class SpeedLimits:
         v_eq4: (m,) tangential speed limit of Eq. 4 [m/s].
         v_cap: (m,) the bound the passes respect: Eq. 4, the joint velocity cap and the
             curvature cap of the joint spline, whichever is lowest [m/s].
+        v_accel: (m,) the part of ``v_cap`` that comes from the acceleration limits (Eq. 4
+            and the curvature cap); it scales with the square root of those limits [m/s].
         dq: (m, n) ``q'(s)`` of the joint spline [rad/m].
         ddq: (m, n) ``q''(s)`` of the joint spline [rad/m^2].
     """
@@ -131,6 +134,7 @@ class SpeedLimits:
     min_times: np.ndarray
     v_eq4: np.ndarray
     v_cap: np.ndarray
+    v_accel: np.ndarray
     dq: np.ndarray
     ddq: np.ndarray
 
@@ -266,15 +270,17 @@ def speed_limits(
     t_min = lookahead.minimum_times(qdd_c, a, sample_time)
     v_eq4 = lookahead.tangential_speed_limit(t_min, sample_time, limits.speed)
     dq, ddq = spline(s, 1), spline(s, 2)
+    v_accel = np.minimum(v_eq4, lookahead.curvature_speed_limit(ddq, a))
     v_cap = np.minimum.reduce(
         [
-            v_eq4,
+            v_accel,
             lookahead.joint_velocity_speed_limit(dq, limits.joint_velocity * margin),
-            lookahead.curvature_speed_limit(ddq, a),
-            np.full(len(s), limits.speed),
+            # a hair below the desired speed: the TCP speed measured by FK of the output
+            # joints then stays below it too
+            np.full(len(s), limits.speed * (1.0 - 1e-6)),
         ]
     )
-    return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, dq, ddq)
+    return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, v_accel, dq, ddq)
 
 
 def lookahead_profile(
@@ -448,9 +454,11 @@ def plan_joint_path(
     refinements = 0
     while True:
         t0 = time.perf_counter()
+        # a lowered acceleration also lowers the constant-speed limits that depend on it
+        v_eff = np.minimum(v_cap, np.sqrt(accel_scale) * lim.v_accel)
         v_pass = lookahead_profile(
             s,
-            v_cap,
+            v_eff,
             lim,
             joint_path,
             a_plan * accel_scale[:, None],
@@ -492,6 +500,33 @@ def plan_joint_path(
     return Plan(traj, joint_path, limits, stages, check, timings, refinements, settings.method.value)
 
 
+def solve_joint_path(
+    robot: Robot,
+    path: CartesianPath,
+    limits: Limits,
+    settings: PlannerSettings,
+    seed_q: np.ndarray | None = None,
+    progress: Callable[[str, float], None] | None = None,
+    timings: dict[str, float] | None = None,
+) -> JointPath:
+    """Stage 1: the samples of Eq. 1 and the IK along them, refined where needed.
+
+    A path shorter than four steps gets four shorter ones (a rest-to-rest motion needs
+    interior samples). Times go to ``timings["sampling"]`` and ``timings["ik"]``.
+    """
+    timings = {} if timings is None else timings
+    clock = time.perf_counter()
+    ds = min(limits.speed * settings.sample_time, path.length / 4)
+    samples = path.sample(ds)
+    timings["sampling"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    ik_progress = None if progress is None else (lambda done, total: progress("ik", done / total))
+    joint_path = solve_path(robot, path, samples, seed_q, settings.ik, ik_progress)
+    joint_path = refine_joint_path(robot, path, joint_path, settings=settings.ik)
+    timings["ik"] = time.perf_counter() - clock
+    return joint_path
+
+
 def plan(
     robot: Robot,
     path: CartesianPath,
@@ -526,17 +561,7 @@ def plan(
             f"{robot.n_joints}"
         )
     timings: dict[str, float] = {}
-    clock = time.perf_counter()
-    # Eq. 1; a path shorter than four steps gets four shorter ones (a rest-to-rest motion
-    # needs interior samples)
-    ds = min(limits.speed * settings.sample_time, path.length / 4)
-    samples = path.sample(ds)
-    timings["sampling"] = time.perf_counter() - clock
-    clock = time.perf_counter()
-    ik_progress = None if progress is None else (lambda done, total: progress("ik", done / total))
-    joint_path = solve_path(robot, path, samples, seed_q, settings.ik, ik_progress)
-    joint_path = refine_joint_path(robot, path, joint_path, settings=settings.ik)
-    timings["ik"] = time.perf_counter() - clock
+    joint_path = solve_joint_path(robot, path, limits, settings, seed_q, progress, timings)
     if progress is not None:
         progress("profile", 0.0)
     result = plan_joint_path(robot, path, joint_path, limits, settings, timings)

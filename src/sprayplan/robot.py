@@ -144,17 +144,21 @@ class Robot:
         model = pin.Model()
         model.name = name
         parent = 0
+        parent_frame = 0
         placement = pin.SE3.Identity()
         for i, (a, alpha, d, offset) in enumerate(rows):
             jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i + 1}")
+            joint_frame = model.addJointFrame(jid, parent_frame)
             after = _dh_transform(a, alpha, d, offset)
             com = 0.5 * after.translation
             model.appendBodyToJoint(
                 jid, pin.Inertia.FromSphere(float(masses[i]), 0.05), pin.SE3(np.eye(3), com)
             )
-            model.addBodyFrame(f"link{i + 1}", jid, pin.SE3.Identity(), -1)
+            parent_frame = model.addBodyFrame(f"link{i + 1}", jid, pin.SE3.Identity(), joint_frame)
             parent, placement = jid, after
-        model.addFrame(pin.Frame("flange", parent, 0, placement, pin.FrameType.OP_FRAME))
+        model.addFrame(
+            pin.Frame("flange", parent, parent_frame, placement, pin.FrameType.OP_FRAME)
+        )
         model.lowerPositionLimit = np.full(n, -np.pi) if q_lower is None else np.asarray(q_lower)
         model.upperPositionLimit = np.full(n, np.pi) if q_upper is None else np.asarray(q_upper)
         model.velocityLimit = (

@@ -1,0 +1,269 @@
+"""Benchmarks of the planner against TOPP-RA, in one process: `.venv/bin/python bench/run.py`.
+
+Every figure is a median over repeated runs (5, or 2 with --quick), measured in this process
+and this run, and reported as a ratio to TOPP-RA wherever a target is one. The table is printed
+and saved to bench/results.json (with the raw times and the versions).
+
+What is measured (targets from the issue):
+
+* full ``plan()`` of the paper's experiment, IK included, against TOPP-RA's solve alone on the
+  same joint samples and grid: <= 0.5;
+* the planner's stages after IK (``plan_joint_path``) against TOPP-RA's solve: <= 0.1;
+* IK time per sample (<= 20 us) and Newton iterations per sample;
+* look-ahead cycle time / TOPP-RA's: <= 1.03, with every limit holding on the dense output;
+* look-ahead peak jerk / TOPP-RA's (finite differences at the output rate): <= 0.15;
+* scaling: the raster repeated to 1x, 4x and 16x its length; exponent of planning time
+  against samples: <= 1.05.
+
+TOPP-RA's solve is ``timings["toppra_solve"]`` of :func:`sprayplan.baselines.plan_toppra`:
+its interpolator, constraint evaluation and reachability passes (``toppra_setup`` +
+``toppra_parameterize``), not our conversion to time nor the output; the parameterization alone
+is listed as well, for reference.
+
+The repeated raster: copies of the 17 waypoints joined by a return stroke on the -y side
+(x = 2.0, y = -0.9 .. -0.95, z = 0.85 .. 1.35, reachable). Traversing the waypoints forward and
+reversed alternately, the other way of repeating, makes the sequence a palindrome about each
+junction, so the interpolating spline has a cusp there (|B'(u)| = 0, an exact reversal): the IK
+bisects at every cusp (IK time per sample x2.5 at 16x on a prototype) and the benchmark would
+measure the cusps instead of the length.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy.spatial.transform import Rotation
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from sprayplan.baselines import plan_toppra  # noqa: E402
+from sprayplan.ik import solve_path  # noqa: E402
+from sprayplan.limits import Limits  # noqa: E402
+from sprayplan.path import CartesianPath  # noqa: E402
+from sprayplan.planner import PlannerSettings, plan, plan_joint_path  # noqa: E402
+from sprayplan.robot import Robot  # noqa: E402
+
+SCENARIO = ROOT / "scenarios" / "paper_experiment.yaml"
+RESULTS = ROOT / "bench" / "results.json"
+RETURN_STROKE = np.array([[2.0, -0.9, 0.85], [2.0, -0.95, 1.1], [2.0, -0.9, 1.35]])
+SCALES = (1, 4, 16)
+LIMIT_TOLERANCE = 1e-6  # relative: a ratio up to 1 + 1e-6 counts as holding (FK round-off)
+
+
+def load_paper():
+    """(robot, waypoints (17, 3), rotations, limits, settings, seed_q) of the paper scenario."""
+    doc = yaml.safe_load(SCENARIO.read_text())
+    robot = Robot.builtin(doc["robot"])
+    wps = doc["path"]["waypoints"]
+    P = np.array([w["xyz"] for w in wps], dtype=float)
+    rpy = np.array([w["rpy_deg"] for w in wps], dtype=float)
+    limits = Limits.for_robot(
+        robot, doc["limits"]["speed"], np.radians(doc["limits"]["joint_acceleration_deg"])
+    )
+    settings = PlannerSettings(sample_time=doc["sample_time"], output_dt=doc["output_dt"])
+    return robot, P, rpy, limits, settings, np.radians(doc["seed_q_deg"])
+
+
+def repeated_raster(P: np.ndarray, rpy: np.ndarray, copies: int) -> CartesianPath:
+    """The raster ``copies`` times, each copy joined to the next by the return stroke."""
+    pts, angles = [P], [rpy]
+    for _ in range(copies - 1):
+        pts += [RETURN_STROKE, P]
+        angles += [np.repeat(rpy[:1], len(RETURN_STROKE), axis=0), rpy]
+    rots = Rotation.from_euler("xyz", np.vstack(angles), degrees=True)
+    return CartesianPath(np.vstack(pts), rots)
+
+
+def timed(fn):
+    start = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - start
+
+
+def median(xs):
+    return float(statistics.median(xs))
+
+
+def version(name: str) -> str:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "?"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="2 repeats instead of 5")
+    ap.add_argument("--repeats", type=int, default=None, help="override the repeat count")
+    ap.add_argument("--out", type=Path, default=RESULTS, help="results file (JSON)")
+    args = ap.parse_args(argv)
+    repeats = args.repeats or (2 if args.quick else 5)
+
+    robot, P, rpy, limits, settings, seed = load_paper()
+    path = repeated_raster(P, rpy, 1)
+    log = print
+
+    # warm-up: imports, caches, first-call costs
+    warm = plan(robot, path, limits, settings, seed)
+    plan_toppra(robot, path, limits, settings, joint_path=warm.joint_path)
+
+    t_plan, t_stages, t_ik, t_toppra, t_param, iters = [], [], [], [], [], []
+    log(f"paper experiment: {repeats} repeats ...")
+    for _ in range(repeats):
+        full, dt = timed(lambda: plan(robot, path, limits, settings, seed))
+        t_plan.append(dt)
+        jp = full.joint_path
+        _, dt = timed(lambda jp=jp: plan_joint_path(robot, path, jp, limits, settings))
+        t_stages.append(dt)
+        samples = path.sample(limits.speed * settings.sample_time)
+        jp_ik, dt = timed(lambda sm=samples: solve_path(robot, path, sm, seed, settings.ik))
+        t_ik.append(dt / len(samples))
+        iters.append(float(np.mean(jp_ik.iterations)))
+        top = plan_toppra(robot, path, limits, settings, joint_path=jp)
+        t_toppra.append(top.timings["toppra_solve"])
+        t_param.append(top.timings["toppra_parameterize"])
+
+    look = full
+    n_samples = len(look.joint_path.s)
+    d_look, d_top = look.trajectory.duration, top.trajectory.duration
+    jerk_look = float(np.max(np.abs(look.trajectory.qddd)))
+    jerk_top = float(np.max(np.abs(top.trajectory.qddd)))
+    worst = look.check.worst
+    holds = look.check.ok(LIMIT_TOLERANCE)
+
+    scaling = []
+    for k in SCALES:
+        big = repeated_raster(P, rpy, k)
+        times, plan_k = [], None
+        reps = repeats
+        log(f"scaling {k:2d}x: {big.length:.1f} m, {reps} repeats ...")
+        for _ in range(reps):
+            plan_k, dt = timed(lambda b=big: plan(robot, b, limits, settings, seed))
+            times.append(dt)
+        m = len(plan_k.joint_path.s)
+        scaling.append(
+            {
+                "copies": k,
+                "length_m": big.length,
+                "samples": m,
+                "plan_s": median(times),
+                "plan_us_per_sample": 1e6 * median(times) / m,
+                "ik_us_per_sample": 1e6 * plan_k.timings["ik"] / m,
+                "refinements": plan_k.refinements,
+                "limits_hold": plan_k.check.ok(LIMIT_TOLERANCE),
+                "runs_s": times,
+            }
+        )
+    logn = np.log([s["samples"] for s in scaling])
+    logt = np.log([s["plan_s"] for s in scaling])
+    exponent = float(np.polyfit(logn, logt, 1)[0])
+
+    ratio_full = median(t_plan) / median(t_toppra)
+    ratio_stages = median(t_stages) / median(t_toppra)
+    rows = [
+        ("plan() incl. IK / TOPP-RA solve", ratio_full, "<= 0.5", ratio_full <= 0.5),
+        ("plan stages after IK / TOPP-RA solve", ratio_stages, "<= 0.1", ratio_stages <= 0.1),
+        ("IK time per sample [us]", 1e6 * median(t_ik), "<= 20", 1e6 * median(t_ik) <= 20),
+        ("IK iterations per sample", median(iters), "-", None),
+        (
+            "look-ahead / TOPP-RA cycle time",
+            d_look / d_top,
+            "<= 1.03, limits hold",
+            d_look / d_top <= 1.03 and holds,
+        ),
+        ("look-ahead worst limit ratio", worst, f"<= 1 (+{LIMIT_TOLERANCE:g})", None),
+        (
+            "look-ahead / TOPP-RA peak jerk",
+            jerk_look / jerk_top,
+            "<= 0.15",
+            jerk_look / jerk_top <= 0.15,
+        ),
+        ("scaling exponent (time vs samples)", exponent, "<= 1.05", exponent <= 1.05),
+    ]
+    info = [
+        ("plan() incl. IK [ms]", 1e3 * median(t_plan)),
+        ("plan stages after IK [ms]", 1e3 * median(t_stages)),
+        ("TOPP-RA solve [ms]", 1e3 * median(t_toppra)),
+        ("TOPP-RA parameterization alone [ms]", 1e3 * median(t_param)),
+        ("plan() / TOPP-RA parameterization alone", median(t_plan) / median(t_param)),
+        ("look-ahead cycle time [s]", d_look),
+        ("TOPP-RA cycle time [s]", d_top),
+        ("look-ahead peak jerk [rad/s^3]", jerk_look),
+        ("TOPP-RA peak jerk [rad/s^3]", jerk_top),
+        ("samples (paper experiment)", float(n_samples)),
+    ]
+
+    width = max(len(r[0]) for r in rows + info)
+    print()
+    print(f"{'benchmark':<{width}}  {'measured':>11}  {'target':<22} met")
+    print("-" * (width + 40))
+    for name, value, target, met in rows:
+        flag = "-" if met is None else ("yes" if met else "NO")
+        shown = f"{value:.9f}" if "worst limit" in name else f"{value:.4g}"
+        print(f"{name:<{width}}  {shown:>11}  {target:<22} {flag}")
+    print()
+    for name, value in info:
+        print(f"{name:<{width}}  {value:>10.4g}")
+    print()
+    head = ("scale", "samples", "plan s", "us/sample", "IK us/sample", "refinements")
+    print(f"{head[0]:>5} {head[1]:>8} {head[2]:>8} {head[3]:>10} {head[4]:>13} {head[5]}")
+    for s in scaling:
+        print(
+            f"{s['copies']:>4}x {s['samples']:>8d} {s['plan_s']:>8.3f} "
+            f"{s['plan_us_per_sample']:>10.1f} {s['ik_us_per_sample']:>13.1f} "
+            f"{s['refinements']:>11d}"
+        )
+    scored = [r for r in rows if r[3] is not None]
+    met = [r[0] for r in scored if r[3]]
+    print()
+    print(f"targets met: {len(met)}/{len(scored)}" + (f" ({'; '.join(met)})" if met else ""))
+    missed = [r[0] for r in scored if not r[3]]
+    if missed:
+        print(f"targets missed: {'; '.join(missed)}")
+
+    results = {
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "repeats": repeats,
+        "environment": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "numpy": version("numpy"),
+            "scipy": version("scipy"),
+            "pin": version("pin"),
+            "toppra": version("toppra"),
+        },
+        "targets": [{"name": n, "measured": v, "target": t, "met": m} for n, v, t, m in rows],
+        "info": {n: v for n, v in info},
+        "scaling": scaling,
+        "raw_s": {
+            "plan": t_plan,
+            "plan_stages": t_stages,
+            "ik_per_sample": t_ik,
+            "toppra_solve": t_toppra,
+            "toppra_parameterize": t_param,
+        },
+        "look_ahead_check": {
+            "joint_velocity": look.check.joint_velocity.tolist(),
+            "joint_acceleration": look.check.joint_acceleration.tolist(),
+            "speed": look.check.speed,
+        },
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"saved {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,204 @@
+"""The ``sprayplan`` command line.
+
+Commands::
+
+    sprayplan plan SCENARIO [--out traj.csv] [--method NAME] [--quiet]
+    sprayplan compare SCENARIO --report DIR [--quiet]
+    sprayplan robots
+    sprayplan robot urdf NAME
+    sprayplan --version
+
+Exit codes: 0 success, 2 a user error (bad scenario, unreachable path, unwritable output;
+one line ``sprayplan: error: ...`` on stderr) or a usage error, 130 interrupted (Ctrl-C).
+An output file is only ever replaced by a complete one: on any error it is left untouched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TextIO
+
+from . import __version__
+from .errors import SprayPlanError
+
+__all__ = ["main"]
+
+_PROG = "sprayplan"
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
+
+
+class _Progress:
+    """``progress(stage, fraction)`` callback printing to stderr.
+
+    On a terminal one line is rewritten in place; otherwise a line is printed when a stage
+    starts and at every further quarter, so logs stay short.
+    """
+
+    def __init__(self, stream: TextIO | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        isatty = getattr(self.stream, "isatty", None)
+        self.tty = bool(isatty and isatty())
+        self.stage: str | None = None
+        self.shown = -1  # last percentage (tty) or quarter (log) shown
+        self.dirty = False  # tty: an unterminated progress line is on screen
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        pct = int(100 * min(max(fraction, 0.0), 1.0) + 1e-6)
+        if stage != self.stage:
+            self.stage, self.shown = stage, -1
+        if self.tty:
+            if pct != self.shown:
+                self.stream.write(f"\r{_PROG}: {stage} {pct:3d} %\x1b[K")
+                self.stream.flush()
+                self.shown, self.dirty = pct, True
+        else:
+            quarter = pct // 25
+            if quarter != self.shown:
+                self.stream.write(f"{_PROG}: {stage} {pct} %\n")
+                self.stream.flush()
+                self.shown = quarter
+
+    def close(self) -> None:
+        """End an in-place line so the next message starts on a fresh one."""
+        if self.dirty:
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
+            self.dirty = False
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"{_PROG}: warning: {_one_line(message)}", file=sys.stderr)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=_PROG,
+        description="Look-ahead trajectory planning for spray-painting robots.",
+    )
+    p.add_argument("--version", action="version", version=f"{_PROG} {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    from .io import METHODS
+
+    pl = sub.add_parser("plan", help="plan a scenario, print its summary, write the trajectory")
+    pl.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML)")
+    pl.add_argument("--out", metavar="FILE", help="write the trajectory to this CSV file")
+    pl.add_argument(
+        "--method", choices=METHODS, help="override the scenario's method (default: lookahead)"
+    )
+    pl.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+    cp = sub.add_parser("compare", help="every method on one scenario, with a report")
+    cp.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML)")
+    cp.add_argument("--report", metavar="DIR", required=True, help="report directory")
+    cp.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+    sub.add_parser("robots", help="list the built-in robots")
+
+    rb = sub.add_parser("robot", help="about one built-in robot")
+    rb_sub = rb.add_subparsers(dest="robot_command", metavar="WHAT", required=True)
+    ru = rb_sub.add_parser("urdf", help="print the URDF of a built-in robot")
+    ru.add_argument("name", metavar="NAME", help="built-in robot name (see 'sprayplan robots')")
+    return p
+
+
+def _cmd_plan(args: argparse.Namespace, progress: _Progress | None) -> int:
+    from .io import check_output_path, format_summary, load_scenario, plan_scenario, write_csv
+
+    out = check_output_path(args.out) if args.out else None
+    scenario = load_scenario(args.scenario)
+    plan = plan_scenario(scenario, args.method, progress)
+    if progress is not None:
+        progress.close()
+    if out is not None:
+        write_csv(plan.trajectory, out)
+    print(format_summary(plan))
+    if out is not None:
+        print(f"\ntrajectory written to {out} ({len(plan.trajectory.t)} samples)")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace, progress: _Progress | None) -> int:
+    from .errors import OutputError
+    from .io import load_scenario
+
+    report = Path(args.report)
+    if report.exists() and not report.is_dir():
+        raise OutputError(f"report directory {report} is a file")
+    scenario = load_scenario(args.scenario)
+    try:
+        from .compare import run_compare
+    except ImportError as exc:
+        raise SprayPlanError(f"compare is not available: {_one_line(exc)}") from None
+    try:
+        result = run_compare(scenario, report, progress)
+    except OSError as exc:
+        if isinstance(exc, SprayPlanError):
+            raise
+        raise OutputError(f"cannot write the report to {report}: {exc.strerror or exc}") from None
+    if progress is not None:
+        progress.close()
+    print(result.table())
+    return 0
+
+
+def _cmd_robots() -> int:
+    from .robots import BUILTINS, builtin_names
+
+    width = max(len(n) for n in builtin_names())
+    for name in builtin_names():
+        print(f"{name:<{width}}  {BUILTINS[name].description}")
+    return 0
+
+
+def _cmd_robot_urdf(name: str) -> int:
+    from .robots import urdf_text
+
+    sys.stdout.write(urdf_text(name))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code.
+
+    Args:
+        argv: the arguments without the program name; ``sys.argv[1:]`` if ``None``.
+    """
+    args = _parser().parse_args(argv)  # usage errors exit 2 here
+    progress = None
+    if getattr(args, "quiet", True) is False:
+        progress = _Progress()
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning):
+            warnings.simplefilter("ignore", category)
+        warnings.showwarning = _show_warning
+        try:
+            if args.command == "plan":
+                return _cmd_plan(args, progress)
+            if args.command == "compare":
+                return _cmd_compare(args, progress)
+            if args.command == "robots":
+                return _cmd_robots()
+            return _cmd_robot_urdf(args.name)
+        except SprayPlanError as exc:
+            if progress is not None:
+                progress.close()
+            print(f"{_PROG}: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            if progress is not None:
+                progress.close()
+            print(f"{_PROG}: interrupted; no output written", file=sys.stderr)
+            return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,439 @@
+"""Every method on the same path and joint samples, their figures side by side, and the report.
+
+:func:`run_compare` solves the IK once (the planner's samples, Eq. 1) and runs on that joint path:
+
+========================= =========================================================
+``lookahead``             the planner (:func:`sprayplan.planner.plan_joint_path`)
+``lookahead-paper``       the planner with the paper's Eq. 7 rule
+``linear``                the controller's linear move at the scenario's speed
+``linear-equal-time``     the same move time-scaled to ``lookahead``'s cycle time
+``toppra``                TOPP-RA, the time-optimal reference (lower bound on time)
+========================= =========================================================
+
+Each method gets the same figures (:class:`MethodResult`), computed from its dense output: the
+TCP speed from forward kinematics of the output joints, joint accelerations and jerks by finite
+differences, torques by inverse dynamics (:mod:`sprayplan.dynamics`; the built-in robot's
+inertias are estimates). A method that fails is reported with its error, not raised. The HTML
+report and its PNG figures are written by :mod:`sprayplan.report`.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .baselines import plan_linear, plan_toppra
+from .dynamics import TorqueProfile, inertia_note, joint_torques
+from .errors import SprayPlanError
+from .ik import JointPath
+from .limits import Limits
+from .planner import Method, Plan, PlannerSettings, plan_joint_path, solve_joint_path
+
+__all__ = ["METHODS", "MethodResult", "Comparison", "run_compare", "evaluate"]
+
+METHODS: tuple[str, ...] = (
+    "lookahead",
+    "lookahead-paper",
+    "linear",
+    "linear-equal-time",
+    "toppra",
+)
+"""The methods :func:`run_compare` runs, in table order."""
+
+LABELS: dict[str, str] = {
+    "lookahead": "look-ahead (this planner)",
+    "lookahead-paper": "look-ahead, paper's Eq. 7 rule",
+    "linear": "linear move at the set speed",
+    "linear-equal-time": "linear move at equal cycle time",
+    "toppra": "TOPP-RA (time-optimal)",
+}
+
+TORQUE_JOINTS = 3
+"""Torque figures are given for the first three joints (the paper's Fig. 5)."""
+
+AT_SPEED_LEVEL = 0.95
+"""A sample counts as "at speed" at or above this fraction of the desired speed."""
+
+
+@dataclass(frozen=True, eq=False)
+class MethodResult:
+    """One method's plan and figures.
+
+    Attributes:
+        name: method name (one of :data:`METHODS`).
+        plan: its plan, or ``None`` if it failed.
+        error: the failure message, or ``None``.
+        planning_time: wall time of the method on the shared joint path [s] (IK excluded).
+        duration: cycle time [s].
+        duration_ratio: ``duration`` / TOPP-RA's duration (``nan`` without TOPP-RA).
+        tcp_speed: (M,) TCP speed by forward kinematics of the output joints [m/s].
+        speed_ratio: max ``tcp_speed`` / desired speed.
+        acceleration_ratio: (n,) max |joint acceleration| / limit, per joint.
+        peak_jerk: (n,) max |joint jerk| per joint, finite differences [rad/s^3].
+        fraction_at_speed: fraction of the path length at >= 95 % of the desired speed.
+        torques: the torque profile (``None`` if the method failed).
+    """
+
+    name: str
+    plan: Plan | None
+    error: str | None = None
+    planning_time: float = float("nan")
+    duration: float = float("nan")
+    duration_ratio: float = float("nan")
+    tcp_speed: np.ndarray | None = None
+    speed_ratio: float = float("nan")
+    acceleration_ratio: np.ndarray | None = None
+    peak_jerk: np.ndarray | None = None
+    fraction_at_speed: float = float("nan")
+    torques: TorqueProfile | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when the method produced a plan."""
+        return self.plan is not None
+
+    @property
+    def label(self) -> str:
+        """A human-readable name."""
+        return LABELS.get(self.name, self.name)
+
+    @property
+    def worst_acceleration(self) -> float:
+        """The largest joint acceleration ratio (``nan`` if failed)."""
+        a = self.acceleration_ratio
+        return float(np.max(a)) if a is not None and a.size else float("nan")
+
+    @property
+    def worst_acceleration_joint(self) -> int | None:
+        """0-based index of the joint with the largest acceleration ratio."""
+        a = self.acceleration_ratio
+        return int(np.argmax(a)) if a is not None and a.size else None
+
+    @property
+    def max_jerk(self) -> float:
+        """The largest joint jerk over all joints [rad/s^3] (``nan`` if failed)."""
+        j = self.peak_jerk
+        return float(np.max(j)) if j is not None and j.size else float("nan")
+
+    @property
+    def torque_rms(self) -> np.ndarray:
+        """(3,) RMS torque of joints 1-3 [N m] (``nan`` if failed)."""
+        if self.torques is None:
+            return np.full(TORQUE_JOINTS, np.nan)
+        return self.torques.rms[:TORQUE_JOINTS]
+
+    @property
+    def torque_peak(self) -> np.ndarray:
+        """(3,) peak |torque| of joints 1-3 [N m] (``nan`` if failed)."""
+        if self.torques is None:
+            return np.full(TORQUE_JOINTS, np.nan)
+        return self.torques.peak[:TORQUE_JOINTS]
+
+    @property
+    def torque_rms_all(self) -> np.ndarray:
+        """(n,) RMS torque of every joint [N m] (``nan`` if failed)."""
+        return np.full(0, np.nan) if self.torques is None else self.torques.rms
+
+    @property
+    def torque_rms_dynamic(self) -> np.ndarray:
+        """(n,) RMS of torque minus gravity of every joint [N m] (``nan`` if failed)."""
+        return np.full(0, np.nan) if self.torques is None else self.torques.rms_dynamic
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as plain JSON-ready values (no arrays of samples)."""
+
+        def arr(a: np.ndarray | None) -> list[float] | None:
+            return None if a is None else [float(x) for x in a]
+
+        return {
+            "method": self.name,
+            "error": self.error,
+            "planning_time_s": self.planning_time,
+            "duration_s": self.duration,
+            "duration_ratio_to_toppra": self.duration_ratio,
+            "max_tcp_speed_ratio": self.speed_ratio,
+            "joint_acceleration_ratio": arr(self.acceleration_ratio),
+            "peak_jerk_rad_s3": arr(self.peak_jerk),
+            "fraction_at_speed": self.fraction_at_speed,
+            "torque_rms_Nm": arr(self.torque_rms),
+            "torque_peak_Nm": arr(self.torque_peak),
+            "torque_rms_dynamic_Nm": arr(self.torque_rms_dynamic),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """Every method's result on one scenario.
+
+    Attributes:
+        scenario: the scenario's name.
+        robot: the robot (for joint names and the torque note).
+        limits: the limits all methods were checked against.
+        joint_path: the shared IK solution.
+        ik_time: time of the shared IK (sampling included) [s].
+        results: one :class:`MethodResult` per method, in :data:`METHODS` order.
+        report_path: the written ``report.html``, or ``None``.
+        torque_note: where the inertias come from (see :mod:`sprayplan.dynamics`).
+    """
+
+    scenario: str
+    robot: Any
+    limits: Limits
+    joint_path: JointPath
+    ik_time: float
+    results: tuple[MethodResult, ...]
+    report_path: Path | None = None
+    torque_note: str = ""
+    figures: tuple[Path, ...] = field(default_factory=tuple)
+
+    def __getitem__(self, name: str) -> MethodResult:
+        for r in self.results:
+            if r.name == name:
+                return r
+        raise KeyError(f"no method '{name}'; methods: {', '.join(r.name for r in self.results)}")
+
+    @property
+    def methods(self) -> tuple[str, ...]:
+        """The method names, in table order."""
+        return tuple(r.name for r in self.results)
+
+    def table(self) -> str:
+        """The comparison as a fixed-width text table, one row per method, notes below."""
+        header = [
+            "method",
+            "time s",
+            "/TOPP-RA",
+            "v max/vc",
+            "acc/lim (joint)",
+            "jerk rad/s3",
+            "at >=95%",
+            "RMS tau 1-3 N m",
+            "peak tau 1-3 N m",
+            "plan ms",
+        ]
+        rows = [header]
+        names = self.robot.joint_names
+        for r in self.results:
+            if not r.ok:
+                rows.append([r.name, "failed"] + [""] * (len(header) - 2))
+                continue
+            j = r.worst_acceleration_joint
+            rows.append(
+                [
+                    r.name,
+                    f"{r.duration:.3f}",
+                    f"{r.duration_ratio:.4f}",
+                    f"{r.speed_ratio:.4f}",
+                    f"{r.worst_acceleration:.3f} ({_short(names[j]) if j is not None else '-'})",
+                    f"{r.max_jerk:.0f}",
+                    f"{100 * r.fraction_at_speed:.1f} %",
+                    " / ".join(f"{x:.0f}" for x in r.torque_rms),
+                    " / ".join(f"{x:.0f}" for x in r.torque_peak),
+                    f"{1e3 * r.planning_time:.1f}",
+                ]
+            )
+        widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
+        lines = []
+        for i, row in enumerate(rows):
+            cells = [
+                c.ljust(w) if k == 0 else c.rjust(w)
+                for k, (c, w) in enumerate(zip(row, widths, strict=True))
+            ]
+            lines.append("  ".join(cells).rstrip())
+            if i == 0:
+                lines.append("  ".join("-" * w for w in widths))
+        lines.append("")
+        lines.append(
+            f"{self.scenario}: {len(self.joint_path.s)} samples, "
+            f"{self.joint_path.s[-1]:.3f} m, desired speed {self.limits.speed:g} m/s; "
+            f"IK once for all methods: {1e3 * self.ik_time:.1f} ms (not in 'plan ms')."
+        )
+        lines.append(
+            "acc/lim > 1: the method breaks a joint acceleration limit; v max/vc from FK of the "
+            "output joints; jerk and acceleration by finite differences at the output rate."
+        )
+        lines.append(f"Torques: {self.torque_note}")
+        for r in self.results:
+            if not r.ok:
+                lines.append(f"{r.name} failed: {r.error}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready figures of every method."""
+        return {
+            "scenario": self.scenario,
+            "samples": int(len(self.joint_path.s)),
+            "length_m": float(self.joint_path.s[-1]),
+            "speed_m_s": float(self.limits.speed),
+            "ik_time_s": self.ik_time,
+            "joint_names": list(self.robot.joint_names),
+            "torque_note": self.torque_note,
+            "methods": [r.to_dict() for r in self.results],
+            "report": None if self.report_path is None else str(self.report_path),
+        }
+
+
+def _short(joint_name: str) -> str:
+    digits = "".join(ch for ch in joint_name if ch.isdigit())
+    return f"J{digits}" if digits else joint_name
+
+
+def evaluate(
+    name: str,
+    plan: Plan,
+    robot: Any,
+    limits: Limits,
+    planning_time: float,
+    reference_duration: float = float("nan"),
+) -> MethodResult:
+    """The figures of one plan, from its dense output."""
+    traj = plan.trajectory
+    sp = traj.tcp_speed(robot)
+    return MethodResult(
+        name=name,
+        plan=plan,
+        planning_time=planning_time,
+        duration=traj.duration,
+        duration_ratio=traj.duration / reference_duration,
+        tcp_speed=sp,
+        speed_ratio=float(sp.max() / limits.speed),
+        acceleration_ratio=np.max(np.abs(traj.qdd), axis=0) / limits.joint_acceleration,
+        peak_jerk=np.max(np.abs(traj.qddd), axis=0),
+        fraction_at_speed=traj.fraction_at_speed(limits.speed, AT_SPEED_LEVEL),
+        torques=joint_torques(robot, traj),
+    )
+
+
+def _scenario_parts(scenario: Any) -> tuple[Any, Any, Limits, PlannerSettings, Any, str]:
+    if isinstance(scenario, (str, os.PathLike)):
+        from .io import load_scenario  # lazy: io imports the planner, not the other way round
+
+        scenario = load_scenario(scenario)
+    settings = getattr(scenario, "settings", None) or PlannerSettings()
+    name = getattr(scenario, "name", None) or "scenario"
+    seed = getattr(scenario, "seed_q", None)
+    return scenario.robot, scenario.path, scenario.limits, settings, seed, str(name)
+
+
+def run_compare(
+    scenario: Any,
+    report_dir: str | os.PathLike | None,
+    progress: Callable[[str, float], None] | None = None,
+    *,
+    tcp_acceleration: float = 2.0,
+) -> Comparison:
+    """Plan every method of :data:`METHODS` on the same joint path and write the report.
+
+    Args:
+        scenario: a :class:`sprayplan.io.Scenario` (fields ``name``, ``robot``, ``path``,
+            ``limits``, ``settings``, ``seed_q``) or the path of a scenario file.
+        report_dir: directory for ``report.html`` and its PNG figures (created if missing);
+            ``None``: compute only, write nothing.
+        progress: optional callback ``progress(message, fraction_done)``, fraction in [0, 1].
+        tcp_acceleration: TCP acceleration of the linear move's ramps [m/s^2].
+
+    Returns:
+        The comparison; a method that failed carries its error instead of figures.
+
+    Raises:
+        IKError: the path cannot be solved (no method can run).
+    """
+    robot, path, limits, settings, seed_q, name = _scenario_parts(scenario)
+
+    def report(message: str, fraction: float) -> None:
+        if progress is not None:
+            progress(message, float(min(max(fraction, 0.0), 1.0)))
+
+    report("sampling the path", 0.0)
+    clock = time.perf_counter()
+    joint_path = solve_joint_path(
+        robot,
+        path,
+        limits,
+        settings,
+        seed_q,
+        lambda stage, fraction: report("inverse kinematics", 0.35 * fraction),
+    )
+    ik_time = time.perf_counter() - clock
+
+    plans: dict[str, tuple[Plan | None, float, str | None]] = {}
+
+    def run(method: str, fraction: float, fn: Callable[[], Plan]) -> None:
+        report(f"planning: {method}", fraction)
+        start = time.perf_counter()
+        try:
+            result = fn()
+        except SprayPlanError as exc:
+            plans[method] = (None, time.perf_counter() - start, f"{type(exc).__name__}: {exc}")
+            return
+        plans[method] = (result, time.perf_counter() - start, None)
+
+    def lookahead(method: Method) -> Callable[[], Plan]:
+        return lambda: plan_joint_path(
+            robot, path, joint_path, limits, replace(settings, method=method)
+        )
+
+    run("lookahead", 0.35, lookahead(Method.LOOKAHEAD))
+    run("lookahead-paper", 0.45, lookahead(Method.LOOKAHEAD_PAPER))
+    run(
+        "linear",
+        0.55,
+        lambda: plan_linear(
+            robot, path, limits, settings, joint_path=joint_path, tcp_acceleration=tcp_acceleration
+        ),
+    )
+    main = plans["lookahead"][0]
+    if main is not None:
+        run(
+            "linear-equal-time",
+            0.6,
+            lambda: plan_linear(
+                robot,
+                path,
+                limits,
+                settings,
+                joint_path=joint_path,
+                tcp_acceleration=tcp_acceleration,
+                duration=main.trajectory.duration,
+            ),
+        )
+    else:
+        plans["linear-equal-time"] = (None, float("nan"), "needs the lookahead plan's cycle time")
+    import toppra  # noqa: F401  (imported before the clock starts: not planning time)
+
+    run("toppra", 0.65, lambda: plan_toppra(robot, path, limits, settings, joint_path=joint_path))
+
+    report("torques and figures", 0.75)
+    ref = plans["toppra"][0]
+    ref_duration = ref.trajectory.duration if ref is not None else float("nan")
+    results = []
+    for method in METHODS:
+        p, elapsed, error = plans[method]
+        if p is None:
+            results.append(MethodResult(method, None, error=error, planning_time=elapsed))
+        else:
+            results.append(evaluate(method, p, robot, limits, elapsed, ref_duration))
+
+    comparison = Comparison(
+        scenario=name,
+        robot=robot,
+        limits=limits,
+        joint_path=joint_path,
+        ik_time=ik_time,
+        results=tuple(results),
+        torque_note=inertia_note(robot),
+    )
+    if report_dir is not None:
+        from .report import write_report
+
+        report("writing the report", 0.85)
+        html, figures = write_report(comparison, report_dir)
+        comparison = replace(comparison, report_path=html, figures=tuple(figures))
+    report("done", 1.0)
+    return comparison

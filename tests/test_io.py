@@ -1,0 +1,290 @@
+"""Scenario loading (SI conversion, tool, orientations) and the CSV output."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+from conftest import PAPER
+from scipy.spatial.transform import Rotation
+
+from sprayplan.errors import OutputError, ScenarioError
+from sprayplan.io import (
+    check_output_path,
+    csv_header,
+    format_summary,
+    load_scenario,
+    plan_scenario,
+    write_csv,
+)
+from sprayplan.planner import Method
+from sprayplan.robots import urdf_text
+from sprayplan.trajectory import finite_differences
+
+
+@pytest.fixture(scope="module")
+def stroke_plan(tmp_path_factory):
+    """The small stroke scenario, planned once for the module."""
+    from conftest import STROKE
+
+    path = tmp_path_factory.mktemp("stroke") / "stroke.yaml"
+    path.write_text(yaml.safe_dump(STROKE))
+    return plan_scenario(load_scenario(path))
+
+
+# ---------------------------------------------------------------------- loading
+def test_paper_scenario_in_si_units():
+    raw = yaml.safe_load(PAPER.read_text())
+    sc = load_scenario(PAPER)
+
+    assert sc.name == "paper_experiment"
+    assert sc.robot.name == "painter6"
+    assert len(sc.path.positions) == 17
+    np.testing.assert_array_equal(sc.path.positions, [w["xyz"] for w in raw["path"]["waypoints"]])
+    expected = Rotation.from_euler("xyz", [0, 90, 0], degrees=True).as_matrix()
+    np.testing.assert_allclose(sc.path.rotations.as_matrix(), [expected] * 17, atol=1e-12)
+    assert sc.limits.speed == 1.0
+    np.testing.assert_allclose(sc.limits.joint_acceleration, np.full(6, np.radians(540)))
+    np.testing.assert_array_equal(sc.limits.joint_velocity, sc.robot.qd_max)
+    assert sc.limits.joint_jerk is None
+    np.testing.assert_allclose(sc.seed_q, np.radians(raw["seed_q_deg"]))
+    assert sc.settings.sample_time == raw["sample_time"]
+    assert sc.settings.output_dt == raw["output_dt"]
+    assert sc.method == "lookahead" and sc.settings.method is Method.LOOKAHEAD
+
+
+def test_per_joint_limits_and_degrees(write_scenario, stroke_scenario):
+    acc = [100, 200, 300, 400, 500, 600]
+    vel = [50, 60, 70, 80, 90, 100]
+    stroke_scenario["limits"].update(
+        joint_acceleration_deg=acc, joint_velocity_deg=vel, joint_jerk_deg=9000
+    )
+    sc = load_scenario(write_scenario(stroke_scenario))
+
+    np.testing.assert_allclose(sc.limits.joint_acceleration, np.radians(acc), rtol=1e-15)
+    np.testing.assert_allclose(sc.limits.joint_velocity, np.radians(vel), rtol=1e-15)
+    np.testing.assert_allclose(sc.limits.joint_jerk, np.full(6, np.radians(9000)), rtol=1e-15)
+
+
+def test_exponent_without_dot_is_a_number(write_scenario, stroke_scenario):
+    text = yaml.safe_dump(stroke_scenario).replace("sample_time: 0.004", "sample_time: 2e-3")
+    assert "2e-3" in text
+    assert load_scenario(write_scenario(text)).settings.sample_time == 0.002
+
+
+def test_quaternion_wxyz_matches_rpy(write_scenario, stroke_scenario):
+    wps = stroke_scenario["path"]["waypoints"]
+    half = float(np.sqrt(0.5))
+    wps[1] = {"xyz": wps[1]["xyz"], "quat_wxyz": [half, 0.0, half, 0.0]}  # 90 deg about y
+    sc = load_scenario(write_scenario(stroke_scenario))
+
+    np.testing.assert_allclose(
+        sc.path.rotations[1].as_matrix(), sc.path.rotations[0].as_matrix(), atol=1e-12
+    )
+
+
+def test_non_unit_quaternion_is_normalised_with_a_warning(write_scenario, stroke_scenario):
+    wps = stroke_scenario["path"]["waypoints"]
+    wps[0] = {"xyz": wps[0]["xyz"], "quat_wxyz": [0.0, 0.0, 2.0, 0.0]}  # 180 deg about y
+    with pytest.warns(UserWarning, match=r"path\.waypoints\[0\]\.quat_wxyz.*norm 2"):
+        sc = load_scenario(write_scenario(stroke_scenario))
+
+    np.testing.assert_allclose(
+        sc.path.rotations[0].as_matrix(), np.diag([-1.0, 1.0, -1.0]), atol=1e-12
+    )
+
+
+def test_repeated_waypoint_dropped_with_its_number(write_scenario, stroke_scenario):
+    wps = stroke_scenario["path"]["waypoints"]
+    wps.insert(1, dict(wps[0]))
+    with pytest.warns(UserWarning, match="waypoint 1 repeats waypoint 0"):
+        sc = load_scenario(write_scenario(stroke_scenario))
+    assert len(sc.path.positions) == 2
+    assert list(sc.path.waypoint_indices) == [0, 2]
+
+
+@pytest.mark.parametrize(
+    ("method", "planner_method"),
+    [("lookahead-paper", Method.LOOKAHEAD_PAPER), ("linear", Method.LOOKAHEAD)],
+)
+def test_method_field(write_scenario, stroke_scenario, method, planner_method):
+    stroke_scenario["method"] = method
+    sc = load_scenario(write_scenario(stroke_scenario))
+    assert sc.method == method
+    assert sc.settings.method is planner_method
+
+
+def test_tool_offset_on_the_flange(write_scenario, stroke_scenario):
+    offset = np.array([0.0, 0.0, 0.25])
+    stroke_scenario.update(tcp_frame="tool0", tool={"xyz": offset.tolist()})
+    robot = load_scenario(write_scenario(stroke_scenario)).robot
+    flange = robot.model.getFrameId("tool0")
+    q = np.radians([10, 30, 5, -40, 60, -40])
+
+    tcp = robot.fk(q)
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    flange_pose = robot.data.oMf[flange]
+    np.testing.assert_allclose(tcp.rotation, flange_pose.rotation, atol=1e-12)
+    np.testing.assert_allclose(
+        tcp.translation - flange_pose.translation, flange_pose.rotation @ offset, atol=1e-12
+    )
+    assert np.linalg.norm(tcp.translation - flange_pose.translation) == pytest.approx(0.25)
+
+
+def test_tool_rpy_follows_the_urdf_convention(tmp_path, write_scenario, stroke_scenario):
+    """``tool.rpy_deg`` composes like a URDF ``<origin rpy>``: pinocchio's parser is the judge."""
+    xyz, rpy = [0.01, -0.02, 0.25], [0.3, -0.2, 0.5]
+    extra = (
+        '  <link name="test_tip"/>\n  <joint name="test_tool" type="fixed">\n'
+        '    <parent link="tool0"/><child link="test_tip"/>\n'
+        f'    <origin xyz="{" ".join(map(str, xyz))}" rpy="{" ".join(map(str, rpy))}"/>\n'
+        "  </joint>\n</robot>"
+    )
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "p6.urdf").write_text(urdf_text("painter6").replace("</robot>", extra))
+    stroke_scenario["robot"] = "robots/p6.urdf"  # relative to the scenario file
+    in_urdf = dict(stroke_scenario, tcp_frame="test_tip")
+    in_tool = dict(
+        stroke_scenario,
+        tcp_frame="tool0",
+        tool={"xyz": xyz, "rpy_deg": np.degrees(rpy).tolist()},
+    )
+    a = load_scenario(write_scenario(in_urdf, "a.yaml")).robot
+    b = load_scenario(write_scenario(in_tool, "b.yaml")).robot
+
+    rng = np.random.default_rng(0)
+    for q in rng.uniform(-1.0, 1.0, size=(5, 6)):
+        np.testing.assert_allclose(a.fk(q).homogeneous, b.fk(q).homogeneous, atol=1e-12)
+
+
+def test_urdf_path_is_relative_to_the_scenario(tmp_path, monkeypatch, stroke_scenario):
+    (tmp_path / "cell").mkdir()
+    (tmp_path / "cell" / "p6.urdf").write_text(urdf_text("painter6"))
+    scenario = tmp_path / "cell" / "job.yaml"
+    scenario.write_text(yaml.safe_dump(dict(stroke_scenario, robot="p6.urdf", tcp_frame="gun_tip")))
+    monkeypatch.chdir(tmp_path)
+
+    sc = load_scenario("cell/job.yaml")
+    assert sc.robot.name == "p6" and sc.name == "job"
+
+
+# ---------------------------------------------------------------------- planning
+def test_unknown_method_when_planning(write_scenario, stroke_scenario):
+    sc = load_scenario(write_scenario(stroke_scenario))
+    with pytest.raises(ScenarioError) as info:
+        plan_scenario(sc, method="fastest")
+    assert info.value.field == "method" and info.value.value == "fastest"
+
+
+def test_method_argument_overrides_the_scenario(stroke_plan, write_scenario, stroke_scenario):
+    sc = load_scenario(write_scenario(stroke_scenario))
+    plan = plan_scenario(sc, method="linear")
+    assert plan.method == "linear"
+    assert stroke_plan.method == "lookahead"
+
+
+# ---------------------------------------------------------------------- CSV
+def test_csv_round_trip_is_exact(stroke_plan, tmp_path):
+    tr = stroke_plan.trajectory
+    out = write_csv(tr, tmp_path / "traj.csv")
+
+    header = out.read_text().splitlines()[0].split(",")
+    names = tr.joint_names
+    assert header[:6] == ["t", "s", "v", "x", "y", "z"]
+    assert header[6:] == (
+        [f"q_{j}" for j in names] + [f"qd_{j}" for j in names] + [f"qdd_{j}" for j in names]
+    )
+    assert header == csv_header(names)
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    n = len(names)
+    assert table.shape == (len(tr.t), 6 + 3 * n)
+    columns = np.hstack([tr.t[:, None], tr.s[:, None], tr.v[:, None], tr.position])
+    np.testing.assert_array_equal(table[:, :6], columns)
+    q, qd, qdd = table[:, 6 : 6 + n], table[:, 6 + n : 6 + 2 * n], table[:, 6 + 2 * n :]
+    np.testing.assert_array_equal(q, tr.q)
+    np.testing.assert_array_equal(qd, tr.qd)
+    np.testing.assert_array_equal(qdd, tr.qdd)
+    # what a controller recomputes from the file is what the planner checked
+    fd_qd, fd_qdd, _ = finite_differences(q, tr.dt)
+    np.testing.assert_array_equal(fd_qd, tr.qd)
+    np.testing.assert_array_equal(fd_qdd, tr.qdd)
+
+
+def test_csv_write_leaves_no_temporary_file(stroke_plan, tmp_path):
+    out = tmp_path / "traj.csv"
+    out.write_text("old\n")
+    write_csv(stroke_plan.trajectory, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["traj.csv"]
+    assert out.read_text().startswith("t,s,v,")
+
+
+def test_csv_file_mode_follows_the_umask(stroke_plan, tmp_path):
+    old = os.umask(0o022)
+    try:
+        out = write_csv(stroke_plan.trajectory, tmp_path / "traj.csv")
+    finally:
+        os.umask(old)
+    assert out.stat().st_mode & 0o777 == 0o644
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, OSError(28, "No space left on device")])
+def test_interrupted_write_keeps_the_old_file(stroke_plan, tmp_path, monkeypatch, exc):
+    out = tmp_path / "traj.csv"
+    out.write_bytes(b"old\n")
+
+    def fail(fd):
+        raise exc
+
+    monkeypatch.setattr(os, "fsync", fail)
+    expected = KeyboardInterrupt if exc is KeyboardInterrupt else OutputError
+    with pytest.raises(expected):
+        write_csv(stroke_plan.trajectory, out)
+    assert out.read_bytes() == b"old\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["traj.csv"]
+
+
+def test_check_output_path(tmp_path):
+    assert check_output_path(tmp_path / "t.csv") == tmp_path / "t.csv"
+    assert list(tmp_path.iterdir()) == []  # the probe file is gone
+    with pytest.raises(OutputError, match="does not exist"):
+        check_output_path(tmp_path / "missing" / "t.csv")
+    (tmp_path / "file").write_text("")
+    with pytest.raises(OutputError, match="not a directory"):
+        check_output_path(tmp_path / "file" / "t.csv")
+
+
+def test_same_scenario_gives_identical_bytes(write_scenario, stroke_scenario, tmp_path):
+    path = write_scenario(stroke_scenario)
+    a = write_csv(plan_scenario(load_scenario(path)).trajectory, tmp_path / "a.csv")
+    b = write_csv(plan_scenario(load_scenario(path)).trajectory, tmp_path / "b.csv")
+    assert a.read_bytes() == b.read_bytes()
+
+
+# ---------------------------------------------------------------------- summary
+def test_summary_table(stroke_plan):
+    text = format_summary(stroke_plan)
+    sm = stroke_plan.summary()
+    assert f"{sm.duration:.3f}" in text and "duration [s]" in text
+    assert f"{sm.length:.3f}" in text and "path length [m]" in text
+    assert "time [ms]" in text
+    for key, label in (("joint_acceleration", "joint acceleration"), ("speed", "TCP speed")):
+        row = next(line for line in text.splitlines() if line.startswith(label))
+        assert f"{sm.worst[key]:.4f}" in row
+        assert ("yes" in row) == (sm.worst[key] <= 1 + 1e-6)
+    row = next(line for line in text.splitlines() if line.startswith("joint acceleration"))
+    assert row.endswith(sm.worst_joint["joint_acceleration"])
+
+
+def test_summary_flags_a_violated_limit(stroke_plan):
+    check = stroke_plan.check
+    acc = np.array(check.joint_acceleration, dtype=float)
+    acc[2] = 1.5
+    bad = dataclasses.replace(stroke_plan, check=dataclasses.replace(check, joint_acceleration=acc))
+    row = next(
+        line for line in format_summary(bad).splitlines() if line.startswith("joint acceleration")
+    )
+    assert "1.5000" in row and "NO" in row and row.endswith(stroke_plan.trajectory.joint_names[2])
