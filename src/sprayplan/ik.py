@@ -271,30 +271,37 @@ def solve_path(
     # predictor step to sample k + 1. Residuals are verified for all samples afterwards.
     q_pred = q + solver.step(_pose_error(solver, P[1], mats[1])) if m > 1 else q
     robust = False
+    model, data, fid = robot.model, robot.data, robot.tcp_frame_id
+    world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    jacobian, log3 = pin.computeFrameJacobian, pin.log3
+    corr_tol2 = settings.branch_tol**2
+    jump_tol2 = settings.max_joint_step**2
+    rhs = np.empty((6, 2))
     for k in range(1, m):
         if robust:  # the previous sample took the robust path: data is at Q[k - 1]
             q_pred = Q[k - 1] + solver.step(_pose_error(solver, P[k], mats[k]))
-        e = solver.error(q_pred, P[k], mats[k])
-        rhs = e if k == m - 1 else np.column_stack((e, _pose_error(solver, P[k + 1], mats[k + 1])))
-        _, _, x, info = dgesv(solver.J, rhs)
-        corr = x if x.ndim == 1 else x[:, 0]
+        J = jacobian(model, data, q_pred, fid, world)
+        M = data.oMf[fid]
+        p_now, Rt_now = M.translation, M.rotation.T
+        rhs[:3, 0] = P[k] - p_now
+        rhs[3:, 0] = log3(mats[k] @ Rt_now)
+        nxt = min(k + 1, m - 1)  # the last sample predicts nothing: reuse its own target
+        rhs[:3, 1] = P[nxt] - p_now
+        rhs[3:, 1] = log3(mats[nxt] @ Rt_now)
+        _, _, x, info = dgesv(J, rhs)
+        corr = x[:, 0]
         q_k = q_pred + corr
-        robust = (
-            info != 0
-            or abs(corr).max() > settings.branch_tol
-            or abs(q_k - Q[k - 1]).max() > settings.max_joint_step
-        )
+        jump = q_k - Q[k - 1]
+        robust = info != 0 or corr @ corr > corr_tol2 or jump @ jump > jump_tol2
         if robust:
+            solver.J = J
             solver.error(Q[k - 1], P[k - 1], mats[k - 1])
             q_k, e, it = _continue(solver, robot, path, samples, k, Q[k - 1], P[k], mats[k])
             iterations[k] = it
-            residual[k] = _residual(e)
         else:
             iterations[k] = 1
-            if x.ndim > 1:
-                q_pred = q_pred + x[:, 1]
+            q_pred = q_pred + x[:, 1]
         Q[k] = q_k
-        jac[k] = solver.J
         if progress is not None and (k % 256 == 0 or k == m - 1):
             progress(k + 1, m)
     _verify(solver, robot, samples, Q, iterations, residual, P, mats, jac)
@@ -448,10 +455,11 @@ def refine_joint_path(
     settings = settings or IKSettings()
     solver = _Solver(robot, settings)
     for _ in range(max_rounds):
-        s = joint_path.s
-        mid = 0.5 * (s[1:] + s[:-1])
+        # a point inside every step (the middle in u: no arc-length inversion needed)
+        u_mid = 0.5 * (joint_path.samples.u[1:] + joint_path.samples.u[:-1])
+        mid = path.s_of_u(u_mid)
         q_mid = joint_path.spline()(mid)
-        p_mid, R_mid = path.pose(mid)
+        p_mid, R_mid = path.pose_at_u(u_mid)
         fk = robot.fk_positions(q_mid)
         bad = np.flatnonzero(np.linalg.norm(fk - p_mid, axis=1) > tolerance)
         if len(bad) == 0:

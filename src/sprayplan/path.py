@@ -168,6 +168,11 @@ class CartesianPath:
         u = self.u_of_s(np.atleast_1d(s))
         return self._pos(u), self._rot(u)
 
+    def pose_at_u(self, u: np.ndarray) -> tuple[np.ndarray, Rotation]:
+        """TCP positions (m, 3) [m] and orientations at spline parameters ``u`` (m,)."""
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        return self._pos(u), self._rot(u)
+
     def position(self, s: np.ndarray) -> np.ndarray:
         """TCP positions (m, 3) [m] at arc lengths ``s`` (m,) [m]."""
         return self._pos(self.u_of_s(np.atleast_1d(s)))

@@ -80,7 +80,8 @@ class PlannerSettings:
         output_dt: output sample period [s].
         space_half_width: half-width of the centred space filter [samples].
         time_window: shortest length of the causal time filter [s] (it grows to honour a
-            jerk limit).
+            jerk limit). Measured on the paper's experiment: 0.032 s gives a peak jerk of
+            0.35x TOPP-RA's at 1.006x its cycle time, 0.08 s gives 0.165x at 1.014x.
         margin: fraction of each joint limit the passes aim for, leaving room for the filters.
         max_refinements: how many verify-and-tighten rounds are allowed.
         significant_spacing: spacing of the regularly sampled significant points [samples].
@@ -92,7 +93,7 @@ class PlannerSettings:
     sample_time: float = 0.004
     output_dt: float = 0.004
     space_half_width: int = 4
-    time_window: float = 0.032
+    time_window: float = 0.08
     margin: float = 0.97
     max_refinements: int = 60
     significant_spacing: int = 25
