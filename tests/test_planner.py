@@ -74,14 +74,17 @@ def test_paper_path_stays_clear_of_the_wrist_singularity(paper):
 
 
 def test_straight_strokes_run_at_the_desired_speed(paper):
-    """The middle of every stroke (waypoints 2, 6, 10, 14) is passed at full speed."""
+    """The middle of every stroke (between waypoints 1-2, 5-6, 9-10, 13-14) is run at full
+    speed, measured by FK of the output joints."""
     scenario, result = paper
     traj = result.trajectory
     fk = scenario.robot.fk_positions(traj.q)
     speed = np.linalg.norm(np.diff(fk, axis=0), axis=1) / traj.dt
-    for w in (2, 6, 10, 14):
-        k = int(np.argmin(np.linalg.norm(fk[:-1] - scenario.path.positions[w], axis=1)))
-        assert speed[k] >= 0.99 * scenario.limits.speed, f"stroke at waypoint {w}: {speed[k]}"
+    s_wp = scenario.path.s_of_u(scenario.path.u_waypoints)
+    for a in (1, 5, 9, 13):
+        s_mid = 0.5 * (s_wp[a] + s_wp[a + 1])
+        k = int(np.argmin(np.abs(traj.s[:-1] - s_mid)))
+        assert speed[k] >= 0.99 * scenario.limits.speed, f"stroke after waypoint {a}: {speed[k]}"
 
 
 def test_speed_is_reduced_only_where_a_joint_requires_it(paper):
