@@ -18,7 +18,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
+from scipy.interpolate import PchipInterpolator, make_interp_spline
 from scipy.spatial.transform import Rotation, RotationSpline
 
 from .errors import PathError
@@ -130,6 +130,9 @@ class CartesianPath:
         self.length = float(self._s_grid[-1])
         if not self.length > 0:
             raise PathError("the path has zero length")
+        # a monotone cubic u(s) through the table: Newton's first guess, 1e-7 m off or better
+        keep = np.concatenate([[True], np.diff(self._s_grid) > 0])
+        self._u_guess = PchipInterpolator(self._s_grid[keep], grid[keep])
 
     def _integrate(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Arc length between spline parameters ``a`` and ``b`` (arrays), 8-point Gauss."""
@@ -150,10 +153,9 @@ class CartesianPath:
         """Spline parameter at arc lengths ``s`` [m] (Newton on the arc-length integral)."""
         s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
         i = np.clip(np.searchsorted(self._s_grid, s, side="right") - 1, 0, len(self._s_grid) - 2)
-        s0, s1 = self._s_grid[i], self._s_grid[i + 1]
+        s0 = self._s_grid[i]
         u0, u1 = self._u_grid[i], self._u_grid[i + 1]
-        frac = np.where(s1 > s0, (s - s0) / np.where(s1 > s0, s1 - s0, 1.0), 0.0)
-        u = u0 + frac * (u1 - u0)
+        u = np.clip(self._u_guess(s), u0, u1)
         for _ in range(6):
             err = s0 + self._integrate(u0, u) - s
             speed = np.maximum(self._speed_u(u), 1e-12)
