@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 demo: $(STAMP)  ## plan the paper's experiment with the built-in robot and print the summary
+	mkdir -p out
 	$(BIN)/sprayplan plan scenarios/paper_experiment.yaml --out out/paper_experiment.csv
 
 compare: $(STAMP)  ## every method side by side, HTML report in out/report
