@@ -15,7 +15,9 @@ The data flow, one function per stage (each callable and inspectable on its own)
 
 The filters can push a joint past its limit, so :func:`plan` checks the dense output and,
 where a ratio exceeds 1, lowers the speed cap around the offending arc lengths and reruns
-stages 3-6, until every limit holds (:class:`PlanningError` otherwise).
+stages 3-6, until every limit holds (:class:`PlanningError` otherwise). A jerk violation
+that persists past two rounds also widens the time filter by 20 % a round: a local
+slow-down makes new ramps whose jerk the same filter cannot bound.
 
 Decisions beyond ``ALGORITHM.md`` (measured on the paper's experiment, see the README):
 
@@ -359,17 +361,24 @@ def _check_moving(s: np.ndarray, v: np.ndarray, speed: float, joint_path: JointP
 
 
 # ---------------------------------------------------------------------- refinement
-def _required_scale(q: np.ndarray, v: np.ndarray, dt: float, limits: Limits) -> np.ndarray:
+def _required_scale(
+    q: np.ndarray, v: np.ndarray, dt: float, limits: Limits
+) -> tuple[np.ndarray, bool]:
     """Per output sample, the factor on ``x = v^2`` that would bring every ratio to <= 1.
 
     Args:
         q: (M, n) output joint positions [rad]; v: (M,) output speed [m/s]; dt: period [s].
+
+    Returns:
+        ``(factor, jerk_violated)``: (M,) factors (1 where every limit holds) and whether
+        the jerk limit is exceeded anywhere.
     """
     qd, qdd, qddd = finite_differences(q, dt)
     r_acc = np.max(np.abs(qdd) / limits.joint_acceleration, axis=1)
     fwd = np.abs(np.diff(q, axis=0)) / dt
     r_vel = np.max(np.maximum(np.abs(qd), np.vstack([fwd, fwd[-1:]])) / limits.joint_velocity, axis=1)
     f = np.ones(len(q))
+    jerk_violated = False
     bad = r_acc > 1.0
     f[bad] = np.minimum(f[bad], 1.0 / r_acc[bad])
     bad = r_vel > 1.0
@@ -379,11 +388,12 @@ def _required_scale(q: np.ndarray, v: np.ndarray, dt: float, limits: Limits) -> 
         # the jerk finite difference at sample j spans j-2..j+1
         r_j = np.maximum(r_j, np.concatenate([r_j[1:], [0.0]]))
         bad = r_j > 1.0
+        jerk_violated = bool(bad.any())
         f[bad] = np.minimum(f[bad], r_j[bad] ** (-2.0 / 3.0))
     sp = v / limits.speed
     bad = sp > 1.0
     f[bad] = np.minimum(f[bad], 1.0 / sp[bad] ** 2)
-    return f
+    return f, jerk_violated
 
 
 def _tighten(
@@ -445,7 +455,6 @@ def plan_joint_path(
     jerk = None if limits.joint_jerk is None else limits.joint_jerk * settings.margin
     window = filters.jerk_window(a_plan, jerk, dt, int(np.ceil(settings.time_window / dt)))
     ds = float(np.median(np.diff(s))) if len(s) > 1 else 0.0
-    reach_back = (settings.space_half_width + 2) * ds + (window + 2) * dt * limits.speed
     reach_ahead = (settings.space_half_width + 2) * ds + 2 * dt * limits.speed
 
     v_cap = lim.v_cap.copy()
@@ -473,7 +482,7 @@ def plan_joint_path(
         t_out, s_out, v_out = time_profile(s, v_space, dt, window)
         t3 = time.perf_counter()
         q_out = spline(np.clip(s_out, 0.0, path.length))
-        factor = _required_scale(q_out, v_out, dt, limits)
+        factor, jerk_violated = _required_scale(q_out, v_out, dt, limits)
         t4 = time.perf_counter()
         timings["passes"] += t1 - t0
         timings["space_filter"] += t2 - t1
@@ -488,9 +497,14 @@ def plan_joint_path(
                 f"could not meet every limit after {settings.max_refinements} refinements "
                 f"(worst remaining ratio {worst:.4f} at t = {t_out[int(np.argmin(factor))]:.3f} s)"
             )
+        # the causal filter looks back over its window
+        reach_back = (settings.space_half_width + 2) * ds + (window + 2) * dt * limits.speed
         v_cap, accel_scale = _tighten(
             v_cap, accel_scale, v_space, s, s_out, factor, reach_back, reach_ahead
         )
+        if jerk_violated and refinements >= 2:
+            # a jerk that local slow-downs only move along the path: smooth more
+            window = int(np.ceil(window * 1.2))
     t5 = time.perf_counter()
     traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt)
     timings["output"] += time.perf_counter() - t5
