@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from acceptance import assert_acceptable, outside_check
 from scipy.spatial.transform import Rotation
 
-from acceptance import assert_acceptable, outside_check
 from sprayplan.limits import Limits
 from sprayplan.path import CartesianPath
 from sprayplan.planner import plan
@@ -29,7 +29,10 @@ def _path(points, rpy=None):
 
 def _plan_and_check(robot, path, speed=1.0, acc_deg=540.0, jerk_deg=None):
     limits = Limits.for_robot(
-        robot, speed, np.radians(acc_deg), joint_jerk=None if jerk_deg is None else np.radians(jerk_deg)
+        robot,
+        speed,
+        np.radians(acc_deg),
+        joint_jerk=None if jerk_deg is None else np.radians(jerk_deg),
     )
     result = plan(robot, path, limits, seed_q=SEED)
     traj = result.trajectory
@@ -81,7 +84,9 @@ def test_gun_normal_to_a_cylinder(robot):
     """Varying orientation: the gun stays normal to a vertical cylinder of radius 0.6 m."""
     centre = np.array([2.6, 0.3])
     ang = np.radians(np.linspace(150, 210, 7))
-    pts = np.column_stack([centre[0] + 0.6 * np.cos(ang), centre[1] + 0.6 * np.sin(ang), np.full(7, 1.1)])
+    pts = np.column_stack(
+        [centre[0] + 0.6 * np.cos(ang), centre[1] + 0.6 * np.sin(ang), np.full(7, 1.1)]
+    )
     # gun z axis points at the axis: direction (-cos, -sin, 0); start from +x (rpy 0,90,0)
     yaw = np.degrees(ang) - 180.0
     rpy = np.column_stack([np.zeros(7), np.full(7, 90.0), np.zeros(7)])

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from acceptance import assert_acceptable, outside_check
 from scipy.spatial.transform import Rotation
 
-from acceptance import assert_acceptable, outside_check
 from sprayplan import planner
 from sprayplan.io import load_scenario
 from sprayplan.limits import Limits
@@ -30,7 +30,9 @@ PAPER = ROOT / "scenarios" / "paper_experiment.yaml"
 @pytest.fixture(scope="module")
 def paper():
     scenario = load_scenario(PAPER)
-    result = plan(scenario.robot, scenario.path, scenario.limits, scenario.settings, scenario.seed_q)
+    result = plan(
+        scenario.robot, scenario.path, scenario.limits, scenario.settings, scenario.seed_q
+    )
     return scenario, result
 
 
@@ -119,16 +121,26 @@ def test_stages_are_ordered(paper):
 def test_jerk_limit_is_honoured(paper):
     scenario, base = paper
     robot = scenario.robot
-    limits = Limits.for_robot(
-        robot, 1.0, np.radians(540), joint_jerk=np.radians(10000.0)
+    limits = Limits.for_robot(robot, 1.0, np.radians(540), joint_jerk=np.radians(10000.0))
+    result = planner.plan_joint_path(
+        robot, scenario.path, base.joint_path, limits, scenario.settings
     )
-    result = planner.plan_joint_path(robot, scenario.path, base.joint_path, limits, scenario.settings)
     ratios = _check(robot, scenario.path, result, limits)
     assert_acceptable(ratios)
     assert ratios.jerk.max() <= 1.0
     # without the limit the same path has a higher peak jerk
-    free = outside_check(robot, base.trajectory.q, base.trajectory.position, 0.004, scenario.limits, scenario.path.positions)
-    assert np.abs(np.diff(base.trajectory.q, 3, axis=0)).max() > np.abs(np.diff(result.trajectory.q, 3, axis=0)).max()
+    free = outside_check(
+        robot,
+        base.trajectory.q,
+        base.trajectory.position,
+        0.004,
+        scenario.limits,
+        scenario.path.positions,
+    )
+    assert (
+        np.abs(np.diff(base.trajectory.q, 3, axis=0)).max()
+        > np.abs(np.diff(result.trajectory.q, 3, axis=0)).max()
+    )
     assert free.acceleration.max() <= 1.01
 
 
@@ -165,7 +177,9 @@ def test_ur10_from_example_robot_data():
     P = np.array(
         [[0.8, -0.4, 0.6], [0.8, 0.0, 0.62], [0.8, 0.4, 0.6], [0.8, 0.45, 0.5], [0.8, 0.0, 0.45]]
     )
-    rots = Rotation.from_euler("xyz", [[0, 90, 0], [0, 90, 0], [0, 80, 10], [0, 90, 0], [0, 90, 0]], degrees=True)
+    rots = Rotation.from_euler(
+        "xyz", [[0, 90, 0], [0, 90, 0], [0, 80, 10], [0, 90, 0], [0, 90, 0]], degrees=True
+    )
     path = CartesianPath(P, rots)
     limits = Limits.for_robot(robot, 0.5, np.radians(300), joint_jerk=np.radians(8000))
     seed = np.radians([-51.5, -70.4, 79.9, -189.5, -38.5, 90.0])

@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from acceptance import assert_acceptable, outside_check
 from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from acceptance import assert_acceptable, outside_check
 from sprayplan.errors import IKError
 from sprayplan.limits import Limits
 from sprayplan.path import CartesianPath
@@ -45,8 +45,16 @@ def _ur10_urdf() -> str | None:
 
 # reachable box (plane x0, y range, z range), a seed on the right branch, speed range
 REGIONS = {
-    "painter6": dict(x0=2.0, y=(-0.5, 1.1), z=(0.85, 1.4), seed=[0, 30, 0, -40, 60, -40], speed=(0.2, 1.5)),
-    "ur10": dict(x0=0.8, y=(-0.3, 0.35), z=(0.45, 0.65), seed=[-51.5, -70.4, 79.9, -189.5, -38.5, 90.0], speed=(0.2, 1.0)),
+    "painter6": dict(
+        x0=2.0, y=(-0.5, 1.1), z=(0.85, 1.4), seed=[0, 30, 0, -40, 60, -40], speed=(0.2, 1.5)
+    ),
+    "ur10": dict(
+        x0=0.8,
+        y=(-0.3, 0.35),
+        z=(0.45, 0.65),
+        seed=[-51.5, -70.4, 79.9, -189.5, -38.5, 90.0],
+        speed=(0.2, 1.0),
+    ),
 }
 _ROBOTS: dict[str, Robot] = {}
 
@@ -81,13 +89,18 @@ def scenarios(draw):
         zt = z1 - 0.1 * zs
         pts = []
         for i in range(n):
-            a, b = (yc - width / 2, yc + width / 2) if i % 2 == 0 else (yc + width / 2, yc - width / 2)
+            a, b = (
+                (yc - width / 2, yc + width / 2) if i % 2 == 0 else (yc + width / 2, yc - width / 2)
+            )
             pts += [[x0, a, zt - i * gap], [x0, (a + b) / 2, zt - i * gap], [x0, b, zt - i * gap]]
         pts = np.array(pts)
     elif kind == "spline":
         n = draw(st.integers(3, 6))
         pts = np.array(
-            [[x0 + 0.1 * (draw(unit) - 0.5), y0 + draw(unit) * ys, z0 + draw(unit) * zs] for _ in range(n)]
+            [
+                [x0 + 0.1 * (draw(unit) - 0.5), y0 + draw(unit) * ys, z0 + draw(unit) * zs]
+                for _ in range(n)
+            ]
         )
         if np.min(np.linalg.norm(np.diff(pts, axis=0), axis=1)) < 0.05:
             reject()
@@ -133,7 +146,9 @@ def test_every_limit_holds_on_random_paths(case):
         reject()
     COUNTS["planned"] += 1
     traj = result.trajectory
-    assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.v)) and np.all(np.isfinite(traj.t))
+    assert (
+        np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.v)) and np.all(np.isfinite(traj.t))
+    )
     r = outside_check(robot, traj.q, traj.position, traj.dt, limits, path.positions)
     _record("joint_velocity", r.velocity.max())
     _record("joint_acceleration", r.acceleration.max())
@@ -150,8 +165,10 @@ def _report_worst():
     yield
     if WORST:
         line = ", ".join(f"{k} {v:.4f}" for k, v in sorted(WORST.items()))
-        print(f"\nworst ratio seen over {COUNTS['planned']} plans "
-              f"({COUNTS['ik_rejected']} unreachable draws rejected): {line}")
+        print(
+            f"\nworst ratio seen over {COUNTS['planned']} plans "
+            f"({COUNTS['ik_rejected']} unreachable draws rejected): {line}"
+        )
         if FUZZING:
             out = Path(__file__).resolve().parents[1] / "out"
             out.mkdir(exist_ok=True)

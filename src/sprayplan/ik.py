@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
-from scipy.linalg.lapack import dgesv, dgetrs
+from scipy.linalg.lapack import dgesv
 from scipy.spatial.transform import Rotation
 
 from .errors import IKError
@@ -309,7 +309,9 @@ def solve_path(
     if outside.any():
         k = int(np.flatnonzero(outside.any(axis=1))[0])
         e = np.concatenate([residual[k, :1], np.zeros(2), residual[k, 1:], np.zeros(2)])
-        _raise_if_bad(robot, Q[k], e, True, k, float(samples.s[k]), samples.nearest_waypoint(samples.s[k]))
+        _raise_if_bad(
+            robot, Q[k], e, True, k, float(samples.s[k]), samples.nearest_waypoint(samples.s[k])
+        )
     # smallest singular value from the eigenvalues of J J^T (cheaper than an SVD)
     sigma = np.sqrt(np.maximum(np.linalg.eigvalsh(jac @ jac.transpose(0, 2, 1))[:, 0], 0.0))
     # Eq. 8 at unit speed: q'(s) = J^-1 x tangent (least squares when n != 6)
@@ -402,7 +404,12 @@ def _continue(
             sigma = float(np.linalg.svd(solver.J, compute_uv=False)[-1])
             if ok:
                 raise IKError(
-                    k, float(s_goal), wp, _residual(e), "branch flip", None,
+                    k,
+                    float(s_goal),
+                    wp,
+                    _residual(e),
+                    "branch flip",
+                    None,
                     f"the joints would jump {jump:.3f} rad between neighbouring samples",
                 )
             _raise_if_bad(robot, q_try, e, ok, k, float(s_goal), wp, sigma)
@@ -470,7 +477,9 @@ def refine_joint_path(
         for i, j in enumerate(bad):
             q, e, _, ok = solver.solve(q_mid[j], p_mid[j], mats[j], settings.max_iterations)
             if not ok or np.max(np.abs(q - q_mid[j])) > settings.max_joint_step:
-                q, e, _, ok = solver.solve(joint_path.q[j], p_mid[j], mats[j], settings.max_iterations)
+                q, e, _, ok = solver.solve(
+                    joint_path.q[j], p_mid[j], mats[j], settings.max_iterations
+                )
             if not ok:
                 wp = joint_path.samples.nearest_waypoint(float(mid[j]))
                 _raise_if_bad(robot, q, e, ok, int(j), float(mid[j]), wp)
@@ -495,7 +504,9 @@ def _merge(
     q = np.concatenate([jp.q, q_new])[order]
     jac = np.array([robot.jacobian(qk) for qk in q_new])
     tangent_new = path.tangent(path.u_of_s(s_new))
-    dq_new = np.array([np.linalg.lstsq(J, tv, rcond=None)[0] for J, tv in zip(jac, tangent_new)])
+    dq_new = np.array(
+        [np.linalg.lstsq(J, tv, rcond=None)[0] for J, tv in zip(jac, tangent_new, strict=True)]
+    )
     sig_new = np.array([np.linalg.svd(J, compute_uv=False)[-1] for J in jac])
     it_new = np.ones(len(s_new), dtype=int)
     return JointPath(

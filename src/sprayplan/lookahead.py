@@ -174,7 +174,7 @@ def forward_pass(
         xk = float(x[k])
         while k < m - 1:  # walk the ramp until it meets the cap
             Ak, Bk = A[k].tolist(), B[k].tolist()
-            nxt = xk + ds2[k] * min([ai - bi * xk for ai, bi in zip(Ak, Bk)])
+            nxt = xk + ds2[k] * min([ai - bi * xk for ai, bi in zip(Ak, Bk, strict=True)])
             k += 1
             if nxt >= cap[k]:
                 break
@@ -224,7 +224,7 @@ def backward_pass(
     while k >= 0:
         xk1 = float(out[k + 1])
         while k >= 0:  # walk the ramp leftwards until it meets the profile
-            hi = min([ai + bi * xk1 for ai, bi in zip(A[k].tolist(), B[k].tolist())])
+            hi = min([ai + bi * xk1 for ai, bi in zip(A[k].tolist(), B[k].tolist(), strict=True)])
             if hi >= x[k]:
                 break
             xk1 = hi if hi > 0.0 else 0.0

@@ -122,7 +122,10 @@ class CartesianPath:
     def _build_arc_length_table(self) -> None:
         knots = self.u_waypoints
         grid = np.concatenate(
-            [np.linspace(a, b, _SUBDIVISIONS, endpoint=False) for a, b in zip(knots, knots[1:])]
+            [
+                np.linspace(a, b, _SUBDIVISIONS, endpoint=False)
+                for a, b in zip(knots[:-1], knots[1:], strict=True)
+            ]
             + [[knots[-1]]]
         )
         self._u_grid = grid

@@ -367,7 +367,10 @@ def _required_scale(
     """Per output sample, the factor on ``x = v^2`` that would bring every ratio to <= 1.
 
     Args:
-        q: (M, n) output joint positions [rad]; v: (M,) output speed [m/s]; dt: period [s].
+        q: (M, n) output joint positions [rad].
+        v: (M,) output speed [m/s].
+        dt: output period [s].
+        limits: the limits to meet.
 
     Returns:
         ``(factor, jerk_violated)``: (M,) factors (1 where every limit holds) and whether
@@ -376,7 +379,9 @@ def _required_scale(
     qd, qdd, qddd = finite_differences(q, dt)
     r_acc = np.max(np.abs(qdd) / limits.joint_acceleration, axis=1)
     fwd = np.abs(np.diff(q, axis=0)) / dt
-    r_vel = np.max(np.maximum(np.abs(qd), np.vstack([fwd, fwd[-1:]])) / limits.joint_velocity, axis=1)
+    r_vel = np.max(
+        np.maximum(np.abs(qd), np.vstack([fwd, fwd[-1:]])) / limits.joint_velocity, axis=1
+    )
     f = np.ones(len(q))
     jerk_violated = False
     bad = r_acc > 1.0
@@ -417,7 +422,7 @@ def _tighten(
     bad = np.flatnonzero(factor < 1.0)
     lo = np.searchsorted(s_samples, s_out[bad] - reach_back, side="left")
     hi = np.searchsorted(s_samples, s_out[bad] + reach_ahead, side="right")
-    for j, a, b in zip(bad, lo, hi):
+    for j, a, b in zip(bad, lo, hi, strict=True):
         need[a:b] = np.minimum(need[a:b], factor[j])
     hit = need < 1.0
     x_cap = v_cap**2
@@ -512,7 +517,9 @@ def plan_joint_path(
     check = traj.check(limits, robot)
     timings["check"] = time.perf_counter() - t5
     stages = SpeedStages(s, lim.v_eq4, v_cap, v_pass, v_space, t_out, v_out, sig)
-    return Plan(traj, joint_path, limits, stages, check, timings, refinements, settings.method.value)
+    return Plan(
+        traj, joint_path, limits, stages, check, timings, refinements, settings.method.value
+    )
 
 
 def solve_joint_path(
@@ -572,8 +579,9 @@ def plan(
         from .errors import ScenarioError
 
         raise ScenarioError(
-            "limits", limits.n_joints, f"has {limits.n_joints} joints, robot {robot.name} has "
-            f"{robot.n_joints}"
+            "limits",
+            limits.n_joints,
+            f"has {limits.n_joints} joints, robot {robot.name} has {robot.n_joints}",
         )
     timings: dict[str, float] = {}
     joint_path = solve_joint_path(robot, path, limits, settings, seed_q, progress, timings)

@@ -156,9 +156,7 @@ class Robot:
             )
             parent_frame = model.addBodyFrame(f"link{i + 1}", jid, pin.SE3.Identity(), joint_frame)
             parent, placement = jid, after
-        model.addFrame(
-            pin.Frame("flange", parent, parent_frame, placement, pin.FrameType.OP_FRAME)
-        )
+        model.addFrame(pin.Frame("flange", parent, parent_frame, placement, pin.FrameType.OP_FRAME))
         model.lowerPositionLimit = np.full(n, -np.pi) if q_lower is None else np.asarray(q_lower)
         model.upperPositionLimit = np.full(n, np.pi) if q_upper is None else np.asarray(q_upper)
         model.velocityLimit = (
