@@ -128,15 +128,7 @@ def plan_linear(
     dt = settings.output_dt
     t, s, v = trapezoid(float(joint_path.s[-1]), limits.speed, tcp_acceleration, dt, duration)
     timings["profile"] = time.perf_counter() - clock
-    clock = time.perf_counter()
-    traj = build_trajectory(robot, path, joint_spline(joint_path), t, s, v, dt)
-    timings["output"] = time.perf_counter() - clock
-    clock = time.perf_counter()
-    check = traj.check(limits, robot)
-    timings["check"] = time.perf_counter() - clock
-    if progress is not None:
-        progress("linear", 1.0)
-    return Plan(traj, joint_path, limits, None, check, timings, 0, "linear")
+    return _finish(robot, path, joint_path, limits, (t, s, v), dt, timings, "linear", progress)
 
 
 def _toppra_profile(joint_path: JointPath, limits: Limits, timings: dict[str, float]) -> np.ndarray:
@@ -221,12 +213,27 @@ def plan_toppra(
     dt = settings.output_dt
     t, s_t, v_t = timing.resample(t_k, s, sd, dt)
     timings["time"] = time.perf_counter() - clock
+    return _finish(robot, path, joint_path, limits, (t, s_t, v_t), dt, timings, "toppra", progress)
+
+
+def _finish(
+    robot: Robot,
+    path: CartesianPath,
+    joint_path: JointPath,
+    limits: Limits,
+    time_law: tuple[np.ndarray, np.ndarray, np.ndarray],
+    dt: float,
+    timings: dict[str, float],
+    method: str,
+    progress: Callable[[str, float], None] | None,
+) -> Plan:
+    """The output trajectory of a time law ``(t, s, v)`` and its check, as a :class:`Plan`."""
     clock = time.perf_counter()
-    traj = build_trajectory(robot, path, joint_spline(joint_path), t, s_t, v_t, dt)
+    traj = build_trajectory(robot, path, joint_spline(joint_path), *time_law, dt)
     timings["output"] = time.perf_counter() - clock
     clock = time.perf_counter()
     check = traj.check(limits, robot)
     timings["check"] = time.perf_counter() - clock
     if progress is not None:
-        progress("toppra", 1.0)
-    return Plan(traj, joint_path, limits, None, check, timings, 0, "toppra")
+        progress(method, 1.0)
+    return Plan(traj, joint_path, limits, None, check, timings, 0, method)
