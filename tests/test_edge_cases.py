@@ -125,3 +125,48 @@ def test_very_tight_acceleration_limit_keeps_it_slow(robot):
 def test_jerk_limit_on_a_short_path(robot):
     path = _path([[2.0, -0.2, 1.2], [2.0, 0.2, 1.25], [2.0, 0.4, 1.0]])
     _plan_and_check(robot, path, jerk_deg=5000.0)
+
+
+def _ur10():
+    import glob
+    import sysconfig
+
+    hits = glob.glob(
+        sysconfig.get_paths()["purelib"]
+        + "/cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur10_robot.urdf"
+    )
+    if not hits:
+        pytest.skip("example-robot-data not installed")
+    import pinocchio as pin
+
+    return Robot.from_urdf(hits[0], "tool0", pin.SE3(np.eye(3), np.array([0, 0, 0.1])))
+
+
+@pytest.mark.parametrize("direction", [(0, 0.1, 0), (0.1, 0, 0), (0, 0, 0.1)])
+def test_path_through_a_singular_configuration(direction):
+    """A straight line through a pose where UR10's wrist is singular (q5 = 0, axes 4 and 6
+    parallel), orientation held: a valid slower trajectory or an error naming the place,
+    never NaN."""
+    import pinocchio as pin
+
+    from sprayplan.errors import SprayPlanError
+    from sprayplan.ik import solve_pose
+
+    robot = _ur10()
+    q_sing = np.array([-0.75, -1.2, 1.4, -1.8, 0.0, 0.3])
+    M = robot.fk(q_sing)
+    d = np.asarray(direction, dtype=float)
+    P = np.array([M.translation - d, M.translation, M.translation + d])
+    path = CartesianPath(P, Rotation.from_matrix([M.rotation] * 3))
+    limits = Limits.for_robot(robot, 0.5, np.radians(300))
+    q0 = solve_pose(robot, pin.SE3(M.rotation, P[0]), q_sing + np.array([0, 0, 0, 0, 0.2, 0]))
+    try:
+        result = plan(robot, path, limits, seed_q=q0)
+    except SprayPlanError as exc:
+        msg = str(exc)
+        assert "\n" not in msg and "s = " in msg and "waypoint" in msg, msg
+        return
+    traj = result.trajectory
+    assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.v))
+    assert_acceptable(outside_check(robot, traj.q, traj.position, traj.dt, limits, P))
+    assert traj.v.max() < limits.speed  # it slows down near the singularity
