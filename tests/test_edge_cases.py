@@ -39,6 +39,7 @@ def _plan_and_check(robot, path, speed=1.0, acc_deg=540.0, jerk_deg=None):
     assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.v))
     ratios = outside_check(robot, traj.q, traj.position, traj.dt, limits, path.positions)
     assert_acceptable(ratios)
+    assert result.check.ok(), result.check
     return result
 
 

@@ -45,6 +45,7 @@ def test_paper_experiment_meets_every_acceptance_criterion(paper):
     scenario, result = paper
     ratios = _check(scenario.robot, scenario.path, result, scenario.limits)
     assert_acceptable(ratios)
+    assert result.check.ok()
     # the planner's own check agrees with the outside one
     assert result.check.joint_acceleration.max() == pytest.approx(
         ratios.acceleration.max(), rel=0.02

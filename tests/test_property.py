@@ -158,6 +158,7 @@ def test_every_limit_holds_on_random_paths(case):
     _record("path_error_mm", r.path_error * 1e3)
     _record("waypoint_error_mm", r.waypoint_error * 1e3)
     assert_acceptable(r)
+    assert result.check.ok(), f"the plan's own check fails: worst ratio {result.check.worst}"
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -84,7 +84,7 @@ def joint_velocity_speed_limit(dq_ds: np.ndarray, velocity_limit: np.ndarray) ->
     Returns:
         (m,) speed limits [m/s] (``inf`` where no joint moves).
     """
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", over="ignore"):
         ratio = np.asarray(velocity_limit) / np.abs(dq_ds)
     return np.min(ratio, axis=1)
 
@@ -95,7 +95,7 @@ def curvature_speed_limit(ddq_dss: np.ndarray, acceleration_limit: np.ndarray) -
     The continuous form of Eq. 2-4, with ``q''`` from the joint spline; the look-ahead passes
     need it so that every capped sample is feasible at zero path acceleration.
     """
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", over="ignore"):
         x = np.asarray(acceleration_limit) / np.abs(ddq_dss)
     return np.sqrt(np.min(x, axis=1))
 
@@ -126,7 +126,7 @@ def _affine_bounds_forward(
     """Per sample, the path acceleration bound ``u_hi(x) = min_i (A_i - B_i x)``: (A, B)."""
     mag = np.abs(dq)
     active = mag > _TINY
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         A = np.where(active, a / mag, np.inf)
         B = np.where(active, ddq / np.where(active, dq, 1.0), 0.0)
     return A, B
@@ -209,7 +209,7 @@ def backward_pass(
     c = ddq[:-1] - dq[:-1] / h2  # coefficient of x_k
     mag = np.abs(c)
     active = mag > _TINY
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         A = np.where(active, a / mag, np.inf)
         B = np.where(active, -np.sign(c) * dq[:-1] / (h2 * np.where(active, mag, 1.0)), 0.0)
     x = np.asarray(x, dtype=float)

@@ -401,6 +401,14 @@ def _required_scale(
     return f, jerk_violated
 
 
+def _tcp_speed_scale(robot: Robot, q: np.ndarray, dt: float, speed: float) -> np.ndarray:
+    """Per output sample, the factor on ``x`` that keeps the FK-measured TCP speed <= speed."""
+    fk = robot.fk_positions(q)
+    sp = np.linalg.norm(np.diff(fk, axis=0), axis=1) / (dt * speed)
+    sp = np.maximum(np.append(sp, 0.0), np.insert(sp, 0, 0.0))  # both samples of a step
+    return np.where(sp > 1.0, 1.0 / np.maximum(sp, 1.0) ** 2, 1.0)
+
+
 def _tighten(
     v_cap: np.ndarray,
     accel_scale: np.ndarray,
@@ -494,7 +502,10 @@ def plan_joint_path(
         timings["time"] += t3 - t2
         timings["output"] += t4 - t3
         if factor.min() >= 1.0:
-            break
+            # last, the TCP speed as forward kinematics of the output joints measures it
+            factor = _tcp_speed_scale(robot, q_out, dt, limits.speed)
+            if factor.min() >= 1.0:
+                break
         refinements += 1
         if refinements > settings.max_refinements:
             worst = 1.0 / float(factor.min())
