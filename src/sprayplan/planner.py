@@ -401,9 +401,14 @@ def _required_scale(
     return f, jerk_violated
 
 
-def _tcp_speed_scale(robot: Robot, q: np.ndarray, dt: float, speed: float) -> np.ndarray:
-    """Per output sample, the factor on ``x`` that keeps the FK-measured TCP speed <= speed."""
-    fk = robot.fk_positions(q)
+def _tcp_speed_scale(fk: np.ndarray, dt: float, speed: float) -> np.ndarray:
+    """Per output sample, the factor on ``x`` that keeps the TCP speed <= speed.
+
+    Args:
+        fk: (M, 3) TCP positions by forward kinematics of the output joints [m].
+        dt: output period [s].
+        speed: the desired TCP speed [m/s].
+    """
     sp = np.linalg.norm(np.diff(fk, axis=0), axis=1) / (dt * speed)
     sp = np.maximum(np.append(sp, 0.0), np.insert(sp, 0, 0.0))  # both samples of a step
     return np.where(sp > 1.0, 1.0 / np.maximum(sp, 1.0) ** 2, 1.0)
@@ -472,7 +477,7 @@ def plan_joint_path(
 
     v_cap = lim.v_cap.copy()
     accel_scale = np.ones(len(s))
-    for name in ("passes", "space_filter", "time", "output"):
+    for name in ("passes", "space_filter", "time", "output", "check"):
         timings.setdefault(name, 0.0)
     refinements = 0
     while True:
@@ -503,7 +508,10 @@ def plan_joint_path(
         timings["output"] += t4 - t3
         if factor.min() >= 1.0:
             # last, the TCP speed as forward kinematics of the output joints measures it
-            factor = _tcp_speed_scale(robot, q_out, dt, limits.speed)
+            t5 = time.perf_counter()
+            fk = robot.fk_positions(q_out)
+            factor = _tcp_speed_scale(fk, dt, limits.speed)
+            timings["check"] += time.perf_counter() - t5
             if factor.min() >= 1.0:
                 break
         refinements += 1
@@ -525,8 +533,8 @@ def plan_joint_path(
     traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt)
     timings["output"] += time.perf_counter() - t5
     t5 = time.perf_counter()
-    check = traj.check(limits, robot)
-    timings["check"] = time.perf_counter() - t5
+    check = traj.check(limits, robot, tcp_positions=fk)
+    timings["check"] += time.perf_counter() - t5
     stages = SpeedStages(s, lim.v_eq4, v_cap, v_pass, v_space, t_out, v_out, sig)
     return Plan(
         traj, joint_path, limits, stages, check, timings, refinements, settings.method.value

@@ -163,12 +163,15 @@ class Trajectory:
             lerp(self.qddd),
         )
 
-    def tcp_speed(self, robot=None) -> np.ndarray:
+    def tcp_speed(self, robot=None, tcp_positions: np.ndarray | None = None) -> np.ndarray:
         """(M,) TCP speed [m/s]: forward differences of FK(q) when a robot is given, else of s.
 
-        The last sample repeats the one before it.
+        ``tcp_positions`` (M, 3) are FK(q) already computed (they are used instead of the
+        robot's). The last sample repeats the one before it.
         """
-        if robot is None:
+        if tcp_positions is not None:
+            pos = tcp_positions
+        elif robot is None:
             pos = self.position
         else:
             pos = robot.fk_positions(self.q)
@@ -177,12 +180,15 @@ class Trajectory:
         sp = np.linalg.norm(np.diff(pos, axis=0), axis=1) / self.dt
         return np.append(sp, sp[-1])
 
-    def check(self, limits: Limits, robot=None) -> LimitCheck:
+    def check(
+        self, limits: Limits, robot=None, tcp_positions: np.ndarray | None = None
+    ) -> LimitCheck:
         """Worst ratio to every limit, joint by joint, on the dense samples.
 
         Velocity uses both the forward and the central differences, acceleration and jerk
         the differences of :func:`finite_differences`; the TCP speed comes from forward
-        kinematics of the joint samples when ``robot`` is given (else from ``s``).
+        kinematics of the joint samples when ``robot`` (or their FK, ``tcp_positions``) is
+        given, else from ``s``.
         """
         fwd = np.abs(np.diff(self.q, axis=0)) / self.dt if len(self.q) > 1 else np.abs(self.qd)
         vel = np.vstack([fwd, np.abs(self.qd)]) if len(fwd) else np.abs(self.qd)
@@ -201,7 +207,7 @@ class Trajectory:
         r_jerk = None
         if limits.joint_jerk is not None:
             r_jerk = worst(np.abs(self.qddd), limits.joint_jerk, "joint_jerk", self.t)
-        sp = self.tcp_speed(robot)
+        sp = self.tcp_speed(robot, tcp_positions)
         times["speed"] = float(self.t[int(np.argmax(sp))])
         return LimitCheck(r_vel, r_acc, r_jerk, float(sp.max() / limits.speed), times)
 
