@@ -18,7 +18,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator, make_interp_spline
+from scipy.interpolate import CubicSpline, make_interp_spline
 from scipy.spatial.transform import Rotation, RotationSpline
 
 from .errors import PathError
@@ -133,9 +133,10 @@ class CartesianPath:
         self.length = float(self._s_grid[-1])
         if not self.length > 0:
             raise PathError("the path has zero length")
-        # a monotone cubic u(s) through the table: Newton's first guess, 1e-7 m off or better
+        # a cubic u(s) through the table: Newton's first guess (about 1e-7 m off on the
+        # paper's path, against 4e-5 m for a monotone cubic), clipped to its bracket
         keep = np.concatenate([[True], np.diff(self._s_grid) > 0])
-        self._u_guess = PchipInterpolator(self._s_grid[keep], grid[keep])
+        self._u_guess = CubicSpline(self._s_grid[keep], grid[keep])
 
     def _integrate(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Arc length between spline parameters ``a`` and ``b`` (arrays), 8-point Gauss."""
