@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import OutputError
+from .timing import sample_times
 
 if TYPE_CHECKING:  # pragma: no cover
     from .compare import Comparison, MethodResult
@@ -179,7 +180,7 @@ def plot_stages(comparison: Comparison, file: str | os.PathLike) -> Path:
     sig = np.asarray(st.significant, dtype=int)
     if sig.size:
         ax_s.plot(st.s[sig], st.v_eq4[sig], ".", color="0.4", markersize=2.5)
-    t_space = _sample_times(st.s, st.v_space)
+    t_space = sample_times(st.s, st.v_space)
     ax_t.plot(t_space, st.v_space, color="#ff7f0e", linewidth=1.0, label="after the space filter")
     ax_t.plot(st.t_time, st.v_time, color="#1f77b4", linewidth=1.0, label="after the time filter")
     ax_t.axhline(vc, color="k", linewidth=0.8, linestyle=":")
@@ -188,12 +189,6 @@ def plot_stages(comparison: Comparison, file: str | os.PathLike) -> Path:
     ax_t.legend(fontsize=8, loc="lower center", ncol=2)
     ax_t.grid(alpha=0.3)
     return _save(fig, Path(file))
-
-
-def _sample_times(s: np.ndarray, v: np.ndarray) -> np.ndarray:
-    from .timing import sample_times
-
-    return sample_times(s, v)
 
 
 def _plane_axes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, str, str]:
