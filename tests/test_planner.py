@@ -186,3 +186,16 @@ def test_ur10_from_example_robot_data():
     seed = np.radians([-51.5, -70.4, 79.9, -189.5, -38.5, 90.0])
     result = plan(robot, path, limits, seed_q=seed)
     assert_acceptable(_check(robot, path, result, limits))
+
+
+@pytest.mark.skipif(_ur10_urdf() is None, reason="example-robot-data not installed")
+def test_ur10_without_a_seed_finds_a_first_configuration():
+    """UR10's home (all zeros, arm stretched) does not converge to the first waypoint; the
+    first sample is then solved from other seeds, inside the joint limits."""
+    robot = Robot.from_urdf(_ur10_urdf(), "tool0", pin.SE3(np.eye(3), np.array([0, 0, 0.1])))
+    P = np.array([[0.8, -0.4, 0.6], [0.8, 0.0, 0.62], [0.8, 0.4, 0.6]])
+    path = CartesianPath(P, Rotation.from_euler("xyz", [[0, 90, 0]] * 3, degrees=True))
+    limits = Limits.for_robot(robot, 0.5, np.radians(300))
+    result = plan(robot, path, limits)
+    assert_acceptable(_check(robot, path, result, limits))
+    assert robot.within_limits(result.trajectory.q).all()

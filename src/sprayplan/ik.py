@@ -27,6 +27,8 @@ from .errors import IKError
 from .path import CartesianPath, PathSamples
 from .robot import Robot
 
+_RESTARTS = 24  # seeds tried for the first sample when the given one fails
+
 __all__ = ["IKSettings", "JointPath", "solve_pose", "solve_path", "refine_joint_path"]
 
 
@@ -145,6 +147,34 @@ class _Solver:
             and np.linalg.norm(e[3:]) <= st.orientation_tol
         )
 
+    def solve_first(
+        self, q0: np.ndarray, p_t: np.ndarray, R_t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, int, bool]:
+        """Newton from ``q0``, then, if that fails or leaves the joint limits, from other seeds.
+
+        The other seeds are a fixed (deterministic) set of configurations spread over the
+        joint ranges; among the solutions within the limits the one closest to ``q0`` wins.
+        """
+        budget = 10 * self.settings.max_iterations
+        q, e, it, ok = self.solve(q0, p_t, R_t, budget)
+        if ok and self.robot.within_limits(q).all():
+            return q, e, it, ok
+        lo = np.where(np.isfinite(self.robot.q_lower), self.robot.q_lower, -np.pi)
+        hi = np.where(np.isfinite(self.robot.q_upper), self.robot.q_upper, np.pi)
+        seeds = np.random.default_rng(0).uniform(lo, hi, size=(_RESTARTS, len(lo)))
+        best = None
+        total = it
+        for seed in seeds:
+            qs, es, its, oks = self.solve(seed, p_t, R_t, budget)
+            total += its
+            if oks and self.robot.within_limits(qs).all():
+                dist = float(np.linalg.norm(qs - q0))
+                if best is None or dist < best[0]:
+                    best = (dist, qs, es)
+        if best is None:
+            return q, e, total, ok  # the first attempt's outcome explains the failure
+        return best[1], best[2], total, True
+
     def solve(
         self, q0: np.ndarray, p_t: np.ndarray, R_t: np.ndarray, max_iterations: int
     ) -> tuple[np.ndarray, np.ndarray, int, bool]:
@@ -176,7 +206,7 @@ def solve_pose(
     settings = settings or IKSettings()
     solver = _Solver(robot, settings)
     q0 = robot.home if q0 is None else np.asarray(q0, dtype=float)
-    q, e, _, ok = solver.solve(q0, pose.translation, pose.rotation, 10 * settings.max_iterations)
+    q, e, _, ok = solver.solve_first(q0, pose.translation, pose.rotation)
     _raise_if_bad(robot, q, e, ok, 0, 0.0, 0)
     return q
 
@@ -262,8 +292,9 @@ def solve_path(
     tangent = samples.tangent
 
     q0 = robot.home if seed_q is None else np.asarray(seed_q, dtype=float)
-    q, e, it, ok = solver.solve(q0, P[0], mats[0], 10 * settings.max_iterations)
+    q, e, it, ok = solver.solve_first(q0, P[0], mats[0])
     _raise_if_bad(robot, q, e, ok, 0, 0.0, samples.nearest_waypoint(0.0))
+    solver.error(q, P[0], mats[0])  # FK and Jacobian at the first sample, for the predictor
 
     Q[0], jac[0], iterations[0], residual[0] = q, solver.J, it, _residual(e)
     # The hot loop, one FK + Jacobian and one LU per sample: at the predictor q_pred of
