@@ -199,3 +199,23 @@ def test_ur10_without_a_seed_finds_a_first_configuration():
     result = plan(robot, path, limits)
     assert_acceptable(_check(robot, path, result, limits))
     assert robot.within_limits(result.trajectory.q).all()
+
+
+@pytest.mark.parametrize("dt", [0.001, 0.002])
+def test_output_period_changes_the_samples_not_the_motion(paper, dt):
+    """With a jerk limit, planning at 1 ms or 2 ms holds every limit at that rate and gives
+    the cycle time of the 4 ms plan within 0.5 % (at 10 ms the samples are 10 mm apart and
+    the polyline through them cuts a U-turn's curve by more than the 0.1 mm test)."""
+    import dataclasses
+
+    scenario, base = paper
+    limits = Limits.for_robot(scenario.robot, 1.0, np.radians(540), joint_jerk=np.radians(10000.0))
+    at4 = planner.plan_joint_path(
+        scenario.robot, scenario.path, base.joint_path, limits, scenario.settings
+    )
+    settings = dataclasses.replace(scenario.settings, output_dt=dt)
+    result = planner.plan_joint_path(
+        scenario.robot, scenario.path, base.joint_path, limits, settings
+    )
+    assert_acceptable(_check(scenario.robot, scenario.path, result, limits))
+    assert result.trajectory.duration == pytest.approx(at4.trajectory.duration, rel=0.005)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import BSpline, make_interp_spline
 from scipy.linalg.lapack import dgesv
 from scipy.spatial.transform import Rotation
 
@@ -90,11 +90,16 @@ class JointPath:
         """(m,) arc length of each sample [m]."""
         return self.samples.s
 
-    def spline(self) -> CubicSpline:
-        """C2 cubic spline (not-a-knot) of the joint positions over arc length."""
-        if len(self.s) < 4:  # not-a-knot needs 4 points; so short a path is nearly linear
-            return CubicSpline(self.s, self.q, bc_type="natural")
-        return CubicSpline(self.s, self.q)
+    def spline(self) -> BSpline:
+        """Interpolating spline of the joint positions over arc length, ``q(s)``.
+
+        Quintic (C4, SciPy's not-a-knot ends) when there are at least 6 samples: its third
+        derivative is continuous, so the jerk that finite differences of the output see does
+        not depend on the output period (a cubic's piecewise-constant third derivative made
+        the 1 ms jerk twice the 4 ms one on the paper's path). Cubic or linear for fewer.
+        """
+        k = 5 if len(self.s) >= 6 else (3 if len(self.s) >= 4 else 1)
+        return make_interp_spline(self.s, self.q, k=k)
 
 
 class _Solver:

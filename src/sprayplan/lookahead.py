@@ -18,6 +18,7 @@ __all__ = [
     "tangential_speed_limit",
     "joint_velocity_speed_limit",
     "curvature_speed_limit",
+    "jerk_speed_limit",
     "significant_points",
     "forward_pass",
     "backward_pass",
@@ -98,6 +99,25 @@ def curvature_speed_limit(ddq_dss: np.ndarray, acceleration_limit: np.ndarray) -
     with np.errstate(divide="ignore", over="ignore"):
         x = np.asarray(acceleration_limit) / np.abs(ddq_dss)
     return np.sqrt(np.min(x, axis=1))
+
+
+def jerk_speed_limit(d3q_ds3: np.ndarray, jerk_limit: np.ndarray) -> np.ndarray:
+    """Largest constant speed at which ``|d3q/ds3| v^3`` stays within the jerk limit, (m,).
+
+    At constant speed the joint jerk is the third derivative of the joints' path times
+    ``v^3``; where that path turns sharply, this term alone can exceed a jerk limit, whatever
+    the filters do.
+
+    Args:
+        d3q_ds3: (m, n) third derivative of the joint spline [rad/m^3].
+        jerk_limit: (n,) [rad/s^3].
+
+    Returns:
+        (m,) speed limits [m/s] (``inf`` where the third derivative is zero).
+    """
+    with np.errstate(divide="ignore", over="ignore"):
+        x = np.asarray(jerk_limit) / np.abs(d3q_ds3)
+    return np.cbrt(np.min(x, axis=1))
 
 
 def significant_points(v: np.ndarray, spacing: int) -> np.ndarray:

@@ -10,14 +10,14 @@ The data flow, one function per stage (each callable and inspectable on its own)
 4. :func:`space_filter`: the centred moving average over samples;
 5. :func:`time_profile`: conversion to time (Eqs. 9-10), resampling at ``output_dt`` and the
    causal moving average in time, sized to honour the jerk limit;
-6. :func:`build_trajectory`: joint positions at the output times from a C2 (cubic) spline
+6. :func:`build_trajectory`: joint positions at the output times from a C4 (quintic) spline
    of ``q`` over ``s``, derivatives by finite differences.
 
 The filters can push a joint past its limit, so :func:`plan` checks the dense output and,
 where a ratio exceeds 1, lowers the speed cap around the offending arc lengths and reruns
 stages 3-6, until every limit holds (:class:`PlanningError` otherwise). A jerk violation
-that persists past two rounds also widens the time filter by 20 % a round: a local
-slow-down makes new ramps whose jerk the same filter cannot bound.
+that persists past five rounds also widens the time filter by 20 % a round (four times at
+most): a local slow-down makes new ramps whose jerk the same filter cannot bound.
 
 Decisions beyond ``ALGORITHM.md`` (measured on the paper's experiment, see the README):
 
@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import BSpline
 
 from . import filters, lookahead, timing
 from .errors import PlanningError
@@ -125,8 +125,9 @@ class SpeedLimits:
         qdd_constant: (m, n) joint accelerations at constant speed (Eq. 2) [rad/s^2].
         min_times: (m, n) per-joint minimum times (Eq. 3) [s].
         v_eq4: (m,) tangential speed limit of Eq. 4 [m/s].
-        v_cap: (m,) the bound the passes respect: Eq. 4, the joint velocity cap and the
-            curvature cap of the joint spline, whichever is lowest [m/s].
+        v_cap: (m,) the bound the passes respect: Eq. 4, the joint velocity cap, the
+            curvature cap of the joint spline and, with a jerk limit, its jerk cap,
+            whichever is lowest [m/s].
         v_accel: (m,) the part of ``v_cap`` that comes from the acceleration limits (Eq. 4
             and the curvature cap); it scales with the square root of those limits [m/s].
         dq: (m, n) ``q'(s)`` of the joint spline [rad/m].
@@ -246,14 +247,14 @@ class Plan:
 
 
 # ---------------------------------------------------------------------- stages
-def joint_spline(joint_path: JointPath) -> CubicSpline:
-    """C2 cubic spline (not-a-knot) of the joint positions over arc length."""
+def joint_spline(joint_path: JointPath) -> BSpline:
+    """The joint spline ``q(s)`` the output is sampled from (:meth:`JointPath.spline`)."""
     return joint_path.spline()
 
 
 def speed_limits(
     joint_path: JointPath,
-    spline: CubicSpline,
+    spline: BSpline,
     limits: Limits,
     sample_time: float,
     margin: float = 1.0,
@@ -274,15 +275,16 @@ def speed_limits(
     v_eq4 = lookahead.tangential_speed_limit(t_min, sample_time, limits.speed)
     dq, ddq = spline(s, 1), spline(s, 2)
     v_accel = np.minimum(v_eq4, lookahead.curvature_speed_limit(ddq, a))
-    v_cap = np.minimum.reduce(
-        [
-            v_accel,
-            lookahead.joint_velocity_speed_limit(dq, limits.joint_velocity * margin),
-            # a hair below the desired speed: the TCP speed measured by FK of the output
-            # joints then stays below it too
-            np.full(len(s), limits.speed * (1.0 - 1e-6)),
-        ]
-    )
+    caps = [
+        v_accel,
+        lookahead.joint_velocity_speed_limit(dq, limits.joint_velocity * margin),
+        # a hair below the desired speed: the TCP speed measured by FK of the output
+        # joints then stays below it too
+        np.full(len(s), limits.speed * (1.0 - 1e-6)),
+    ]
+    if limits.joint_jerk is not None:
+        caps.append(lookahead.jerk_speed_limit(spline(s, 3), limits.joint_jerk * margin))
+    v_cap = np.minimum.reduce(caps)
     return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, v_accel, dq, ddq)
 
 
@@ -334,7 +336,7 @@ def time_profile(
 def build_trajectory(
     robot: Robot,
     path: CartesianPath,
-    spline: CubicSpline,
+    spline: BSpline,
     t: np.ndarray,
     s: np.ndarray,
     v: np.ndarray,
@@ -479,7 +481,7 @@ def plan_joint_path(
     accel_scale = np.ones(len(s))
     for name in ("passes", "space_filter", "time", "output", "check"):
         timings.setdefault(name, 0.0)
-    refinements = 0
+    refinements = widenings = 0
     while True:
         t0 = time.perf_counter()
         # a lowered acceleration also lowers the constant-speed limits that depend on it
@@ -526,9 +528,11 @@ def plan_joint_path(
         v_cap, accel_scale = _tighten(
             v_cap, accel_scale, v_space, s, s_out, factor, reach_back, reach_ahead
         )
-        if jerk_violated and refinements >= 2:
-            # a jerk that local slow-downs only move along the path: smooth more
+        if jerk_violated and refinements >= 5 and widenings < 4:
+            # a jerk that local slow-downs only move along the path: smooth more (not
+            # sooner or more often: a wider filter also lifts the dips of the profile)
             window = int(np.ceil(window * 1.2))
+            widenings += 1
     t5 = time.perf_counter()
     traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt)
     timings["output"] += time.perf_counter() - t5
