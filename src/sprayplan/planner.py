@@ -474,7 +474,7 @@ def plan_joint_path(
     dt = settings.output_dt
     jerk = None if limits.joint_jerk is None else limits.joint_jerk * settings.margin
     window = filters.jerk_window(a_plan, jerk, dt, int(np.ceil(settings.time_window / dt)))
-    ds = float(np.median(np.diff(s))) if len(s) > 1 else 0.0
+    ds = float(np.median(np.diff(s)))
     reach_ahead = (settings.space_half_width + 2) * ds + 2 * dt * limits.speed
 
     v_cap = lim.v_cap.copy()
