@@ -1,7 +1,7 @@
 """Baselines on the planner's own path and joint samples: a controller's linear move and TOPP-RA.
 
 Both return a :class:`~sprayplan.planner.Plan` built the way the planner builds its own: a time
-law ``s(t)`` sampled at ``settings.output_dt``, joint positions from the same C2 joint spline
+law ``s(t)`` sampled at ``settings.output_dt``, joint positions from the same joint spline
 ``q(s)`` (:func:`sprayplan.planner.joint_spline`) and finite-difference derivatives. Their
 ``check`` may show ratios above 1 (that is what they are for): nothing here raises on a limit.
 

@@ -94,9 +94,10 @@ class JointPath:
         """Interpolating spline of the joint positions over arc length, ``q(s)``.
 
         Quintic (C4, SciPy's not-a-knot ends) when there are at least 6 samples: its third
-        derivative is continuous, so the jerk that finite differences of the output see does
-        not depend on the output period (a cubic's piecewise-constant third derivative made
-        the 1 ms jerk twice the 4 ms one on the paper's path). Cubic or linear for fewer.
+        derivative, which the jerk cap and the output's jerk depend on, is continuous, and
+        on the paper's path it is within 202 rad/m^3 of a 1 mm-sampled reference where a
+        cubic's piecewise-constant one is 309 off (peaks about 630). Cubic or linear for
+        fewer samples.
         """
         k = 5 if len(self.s) >= 6 else (3 if len(self.s) >= 4 else 1)
         return make_interp_spline(self.s, self.q, k=k)
