@@ -153,7 +153,9 @@ def _toppra_profile(joint_path: JointPath, limits: Limits, timings: dict[str, fl
     ss = np.asarray(joint_path.s, dtype=float)
     vlim = np.where(np.isfinite(limits.joint_velocity), limits.joint_velocity, _HUGE_VELOCITY)
     clock = time.perf_counter()
-    spline = toppra.SplineInterpolator(ss, joint_path.q)  # not-a-knot, as planner.joint_spline
+    # toppra interpolates the same samples with its own cubic spline; the output is sampled
+    # from the planner's quintic one, so its checked ratios can differ from 1 by a little
+    spline = toppra.SplineInterpolator(ss, joint_path.q)
     instance = toppra.algorithm.TOPPRA(
         [
             _VelocityAndSpeed(vlim, limits.speed),
