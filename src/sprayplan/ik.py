@@ -57,7 +57,7 @@ class IKSettings:
     branch_tol: float = 0.05
     max_bisections: int = 8
     max_joint_step: float = 0.5
-    singular_sigma: float = 1e-4
+    singular_sigma: float = 1e-3
 
     def __post_init__(self) -> None:
         for name in ("position_tol", "orientation_tol", "max_step", "branch_tol"):
@@ -231,9 +231,15 @@ def _raise_if_bad(
     s: float,
     waypoint: int,
     sigma: float | None = None,
+    singular_sigma: float = 1e-3,
 ) -> None:
+    """Raise the :class:`IKError` that explains a failed or out-of-limits solution, if any.
+
+    ``sigma`` is the smallest singular value of the Jacobian where Newton stopped; below
+    ``singular_sigma`` a failure is blamed on a singularity rather than on the reach.
+    """
     if not ok:  # Newton ignores the limits: no convergence means out of reach (or singular)
-        if sigma is not None and sigma < 1e-3:
+        if sigma is not None and sigma < singular_sigma:
             cause, who, detail = "singularity", None, f"Jacobian singular (sigma_min {sigma:.2g})"
         else:
             cause, who, detail = "reach", None, "the pose is out of the robot's reach"
@@ -449,7 +455,7 @@ def _continue(
                     None,
                     f"the joints would jump {jump:.3f} rad between neighbouring samples",
                 )
-            _raise_if_bad(robot, q_try, e, ok, k, float(s_goal), wp, sigma)
+            _raise_if_bad(robot, q_try, e, ok, k, float(s_goal), wp, sigma, st.singular_sigma)
         solver.error(q_cur, *_pose_at(path, s_cur))
         h /= 2
     return q_cur, e, total
