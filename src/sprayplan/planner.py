@@ -25,7 +25,11 @@ Decisions beyond ``ALGORITHM.md`` (measured on the paper's experiment, see the R
   linear in ``x``, so the centred average leaves the start and stop ramps exact instead of
   distorting their square-root shape;
 * the causal time filter is applied to ``s(t)``; it is the same filter on ``v(t)`` (the
-  average commutes with differencing) and keeps the end exactly at the path's end.
+  average commutes with differencing) and keeps the end exactly at the path's end;
+* the significant points (step 6) are computed and kept in :class:`SpeedStages`, but the
+  exact passes need no subsampling to be cheap: they walk only the ramps, from the samples
+  where the cap cannot be followed, which are the local minima the paper starts from
+  (2.4 ms for both passes over the paper's 2292 samples, all refinement rounds included).
 """
 
 from __future__ import annotations
