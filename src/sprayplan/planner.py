@@ -28,8 +28,9 @@ Decisions beyond ``ALGORITHM.md`` (measured on the paper's experiment, see the R
   average commutes with differencing) and keeps the end exactly at the path's end;
 * the significant points (step 6) are computed and kept in :class:`SpeedStages`, but the
   exact passes need no subsampling to be cheap: they walk only the ramps, from the samples
-  where the cap cannot be followed, which are the local minima the paper starts from
-  (2.4 ms for both passes over the paper's 2292 samples, all refinement rounds included).
+  where the cap rises (or falls) faster than the joints allow, that is from the local minima
+  the paper starts from (2.4 ms for both passes over the paper's 2292 samples, all
+  refinement rounds included).
 """
 
 from __future__ import annotations
