@@ -263,6 +263,7 @@ def speed_limits(
     limits: Limits,
     sample_time: float,
     margin: float = 1.0,
+    jerk_level: np.ndarray | None = None,
 ) -> SpeedLimits:
     """Stage 2: Eqs. 2-4 and the caps from joint velocity limits and path curvature.
 
@@ -272,6 +273,9 @@ def speed_limits(
         limits: the limits.
         sample_time: ``T`` of Eq. 1 [s].
         margin: fraction of each joint limit to aim for.
+        jerk_level: (n,) joint jerk [rad/s^3] that the path's geometry alone may not exceed
+            at constant speed; ``limits.joint_jerk * margin`` if ``None`` (no cap without a
+            jerk limit).
     """
     s, q = joint_path.s, joint_path.q
     a = limits.joint_acceleration * margin
@@ -287,8 +291,10 @@ def speed_limits(
         # joints then stays below it too
         np.full(len(s), limits.speed * (1.0 - 1e-6)),
     ]
-    if limits.joint_jerk is not None:
-        caps.append(lookahead.jerk_speed_limit(spline(s, 3), limits.joint_jerk * margin))
+    if jerk_level is None and limits.joint_jerk is not None:
+        jerk_level = limits.joint_jerk * margin
+    if jerk_level is not None:
+        caps.append(lookahead.jerk_speed_limit(spline(s, 3), jerk_level))
     v_cap = np.minimum.reduce(caps)
     return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, v_accel, dq, ddq)
 
@@ -471,8 +477,15 @@ def plan_joint_path(
     spline = joint_spline(joint_path)
     # T of Eqs. 2-4 from the actual step (shorter than speed * sample_time on tiny paths)
     sample_time = min(settings.sample_time, float(s[1] - s[0]) / limits.speed)
-    lim = speed_limits(joint_path, spline, limits, sample_time, settings.margin)
     a_plan = limits.joint_acceleration * settings.margin
+    # without a jerk limit, the path's own jerk is held to what the time filter gives a
+    # full acceleration reversal, 2 qdd_lim / time_window: the jerk stays bounded everywhere
+    jerk_level = (
+        limits.joint_jerk * settings.margin
+        if limits.joint_jerk is not None
+        else 2.0 * a_plan / settings.time_window
+    )
+    lim = speed_limits(joint_path, spline, limits, sample_time, settings.margin, jerk_level)
     sig = lookahead.significant_points(lim.v_eq4, settings.significant_spacing)
     timings["limits"] = time.perf_counter() - clock
 
