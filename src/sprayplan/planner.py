@@ -87,8 +87,10 @@ class PlannerSettings:
         output_dt: output sample period [s].
         space_half_width: half-width of the centred space filter [samples].
         time_window: shortest length of the causal time filter [s] (it grows to honour a
-            jerk limit). Measured on the paper's experiment: 0.032 s gives a peak jerk of
-            0.35x TOPP-RA's at 1.006x its cycle time, 0.08 s gives 0.165x at 1.014x.
+            jerk limit); without a jerk limit, ``2 qdd_lim / time_window`` also caps the
+            path's geometric jerk. Measured on the paper's experiment (earlier raster, no
+            cap): 0.032 s gave a peak jerk of 0.35x TOPP-RA's at 1.006x its cycle time,
+            0.08 s 0.165x at 1.014x; now 0.08 s with the cap gives 0.143x at 1.017x.
         margin: fraction of each joint limit the passes aim for, leaving room for the filters.
         max_refinements: how many verify-and-tighten rounds are allowed.
         significant_spacing: spacing of the regularly sampled significant points [samples].
