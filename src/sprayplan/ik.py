@@ -465,11 +465,7 @@ def _predict_correct(
     solver: _Solver, q_prev: np.ndarray, p_t: np.ndarray, R_t: np.ndarray, max_iterations: int
 ) -> tuple[np.ndarray, np.ndarray, int, bool]:
     """Predictor from solver.J at q_prev, then Newton; checks the corrector stays close."""
-    M = solver.data.oMf[solver.fid]
-    dx = np.empty(6)
-    dx[:3] = p_t - M.translation
-    dx[3:] = pin.log3(R_t @ M.rotation.T)
-    q_pred = q_prev + solver.step(dx)
+    q_pred = q_prev + solver.step(_pose_error(solver, p_t, R_t))
     q, e, it, ok = solver.solve(q_pred, p_t, R_t, max_iterations)
     if ok and np.max(np.abs(q - q_pred)) > solver.settings.branch_tol:
         ok = False  # the corrector jumped: treat as a failure, the caller bisects
