@@ -354,10 +354,14 @@ def build_trajectory(
     s: np.ndarray,
     v: np.ndarray,
     dt: float,
+    q: np.ndarray | None = None,
 ) -> Trajectory:
-    """Stage 6: joint positions at the output times from the joint spline ``q(s)``."""
+    """Stage 6: joint positions at the output times from the joint spline ``q(s)``.
+
+    ``q`` (M, n) are those positions when the caller already evaluated the spline at ``s``.
+    """
     s = np.clip(s, 0.0, path.length)
-    q = spline(s)
+    q = spline(s) if q is None else q
     return Trajectory.from_samples(t, s, v, path.position(s), q, robot.joint_names, dt)
 
 
@@ -554,7 +558,7 @@ def plan_joint_path(
             window = int(np.ceil(window * 1.2))
             widenings += 1
     t5 = time.perf_counter()
-    traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt)
+    traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt, q_out)
     timings["output"] += time.perf_counter() - t5
     t5 = time.perf_counter()
     check = traj.check(limits, robot, tcp_positions=fk)
