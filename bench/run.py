@@ -11,7 +11,7 @@ What is measured (targets from the issue):
 * full ``plan()`` of the paper's experiment, IK included, against TOPP-RA's solve alone on the
   same joint samples and grid: <= 0.5, with the compiled kernels loaded (a process that plans
   more than one path: ``IKBackend.AUTO`` loads the IK kernel once it pays, and the kernels of
-  the arc length and the stages after it, :mod:`sprayplan.compiled`, once those pay too);
+  the arc length and the stages after it, :mod:`sprayplan.kernels.compiled`, once those pay too);
   the same with pinocchio's IK and the NumPy stages, what a single plan in a fresh process
   runs, for reference;
 * the planner's stages after IK (``plan_joint_path``) against TOPP-RA's solve: <= 0.1, with
@@ -25,13 +25,13 @@ What is measured (targets from the issue):
   warm): what loading numba would cost a single plan;
 * what loading the stage kernels costs a process where numba runs already (the compiled IK):
   the load-time check and the first plan's extra time, in a fresh process (the figure behind
-  ``sprayplan.compiled.AMORTISED_SAMPLES``);
+  ``sprayplan.kernels.compiled.AMORTISED_SAMPLES``);
 * look-ahead cycle time / TOPP-RA's: <= 1.03, with every limit holding on the dense output;
 * look-ahead peak jerk / TOPP-RA's (finite differences at the output rate): <= 0.15;
 * scaling: the raster repeated to 1x, 4x and 16x its length; exponent of planning time
   against samples: <= 1.05.
 
-TOPP-RA's solve is ``timings["toppra_solve"]`` of :func:`sprayplan.baselines.plan_toppra`:
+TOPP-RA's solve is ``timings["toppra_solve"]`` of :func:`sprayplan.planning.baselines.plan_toppra`:
 its interpolator, constraint evaluation and reachability passes (``toppra_setup`` +
 ``toppra_parameterize``), not our conversion to time nor the output; the parameterization alone
 is listed as well, for reference.
@@ -70,13 +70,13 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from sprayplan.baselines import plan_toppra  # noqa: E402
-from sprayplan.ik import IKBackend, solve_path  # noqa: E402
-from sprayplan.limits import Limits  # noqa: E402
-from sprayplan.path import CartesianPath  # noqa: E402
-from sprayplan.planner import plan, plan_joint_path  # noqa: E402
-from sprayplan.results import PlannerSettings  # noqa: E402
-from sprayplan.robot import Robot  # noqa: E402
+from sprayplan.kinematics.ik import IKBackend, solve_path  # noqa: E402
+from sprayplan.kinematics.path import CartesianPath  # noqa: E402
+from sprayplan.kinematics.robot import Robot  # noqa: E402
+from sprayplan.planning.baselines import plan_toppra  # noqa: E402
+from sprayplan.planning.limits import Limits  # noqa: E402
+from sprayplan.planning.planner import plan, plan_joint_path  # noqa: E402
+from sprayplan.planning.results import PlannerSettings  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "paper_experiment.yaml"
 RESULTS = ROOT / "bench" / "results.json"
@@ -90,8 +90,8 @@ STAGES = ("sampling", "ik", "limits", "passes", "space_filter", "time", "output"
 ONE_PLAN = """
 import dataclasses, sys
 from sprayplan.export.csv import write_csv
-from sprayplan.ik import IKBackend
-from sprayplan.methods import plan_scenario
+from sprayplan.kinematics.ik import IKBackend
+from sprayplan.scenario import plan_scenario
 from sprayplan.scenario import load_scenario
 scenario = load_scenario(sys.argv[1])
 ik = dataclasses.replace(scenario.settings.ik, backend=IKBackend(sys.argv[3]))
@@ -175,9 +175,9 @@ def command_seconds(backend: IKBackend | None, runs: int = COMMAND_RUNS) -> list
 # load-time check, then two plans with every kernel; prints the check's time and the two plans'
 KERNEL_LOAD = """
 import dataclasses, sys, time
-from sprayplan import compiled
-from sprayplan.ik import IKBackend, IKSettings, solve_path
-from sprayplan.planner import plan
+from sprayplan.kernels import compiled
+from sprayplan.kinematics.ik import IKBackend, IKSettings, solve_path
+from sprayplan.planning.planner import plan
 from sprayplan.scenario import load_scenario
 scenario = load_scenario(sys.argv[1])
 robot, path, limits, seed = scenario.robot, scenario.path, scenario.limits, scenario.seed_q

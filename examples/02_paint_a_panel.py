@@ -18,7 +18,8 @@ from sprayplan.painting.film import SprayPattern, film_figures
 from sprayplan.painting.paint import trajectory_film
 from sprayplan.painting.part import Panel
 from sprayplan.painting.program import Approach, GunTiming, plan_program
-from sprayplan.painting.toolpath import Brush, Raster, join_strokes, panel_strokes
+from sprayplan.painting.raster import join_strokes
+from sprayplan.painting.strokes import Brush, Raster, panel_strokes
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -44,7 +44,7 @@ def ur10_urdf_path() -> Path:
 
 def load_ur10():
     """UR10 with a 0.1 m tool along the flange's z axis."""
-    from sprayplan.robot import Robot
+    from sprayplan.kinematics.robot import Robot
 
     return Robot.from_urdf(ur10_urdf_path(), "tool0", pin.SE3(np.eye(3), np.array([0, 0, 0.1])))
 

@@ -6,8 +6,8 @@ and its culprit (field, waypoint number, joint), and the file system afterwards:
 under ``tmp_path`` exactly as before (nothing replaced, nothing partial, no temporary file).
 The same cases also go through the library: those caught before planning through
 :func:`sprayplan.scenario.load_scenario` (a :class:`SprayPlanError` carrying the field and
-the value), IK failures through :func:`sprayplan.methods.plan_scenario` and
-:func:`sprayplan.reach.check_waypoints`, limit breaches through :meth:`Plan.violation`, and
+the value), IK failures through :func:`sprayplan.scenario.plan_scenario` and
+:func:`sprayplan.kinematics.reach.check_waypoints`, limit breaches through :meth:`Plan.violation`, and
 output paths through :mod:`sprayplan.export.atomic`. :data:`ACCEPTED` lists the inputs that
 look odd but are valid (a device, a FIFO, a symlink, merge keys, a 2 mm dab): they succeed,
 with at most a warning, and the nodes they write to stay what they were.
@@ -47,11 +47,10 @@ from sprayplan.errors import (
     SprayPlanError,
 )
 from sprayplan.export.atomic import check_output_path, write_directory, write_output
-from sprayplan.methods import plan_scenario
-from sprayplan.planner import plan
-from sprayplan.reach import WaypointUnreachable, check_waypoints
-from sprayplan.robots import urdf_text
-from sprayplan.scenario import load_scenario
+from sprayplan.kinematics.reach import WaypointUnreachable, check_waypoints
+from sprayplan.kinematics.robots import urdf_text
+from sprayplan.planning.planner import plan
+from sprayplan.scenario import load_scenario, plan_scenario
 
 TIGHT_URDF = str(DATA / "painter6_tight.urdf")  # painter6 with joint_1 in +-0.1 rad
 BRANCHED_URDF = str(DATA / "branched.urdf")
@@ -1004,7 +1003,7 @@ def test_ik_error_carries_waypoint_and_arc_length(case: Case, tmp_path: Path) ->
 
 @pytest.mark.parametrize("case", PLAN_CASES, ids=[c.id for c in PLAN_CASES])
 def test_reach_precheck_names_the_waypoint(case: Case, tmp_path: Path) -> None:
-    """Each waypoint solved alone, before sampling (:func:`sprayplan.reach.check_waypoints`)."""
+    """Each waypoint solved alone, before sampling (:func:`sprayplan.kinematics.reach.check_waypoints`)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore" if case.warnings else "error", UserWarning)
         scenario = load_scenario(_write(case, tmp_path))

@@ -26,7 +26,7 @@ def test_robots_lists_the_builtins(capsys):
     assert main(["robots"]) == 0
     out = capsys.readouterr().out
     line = next(line for line in out.splitlines() if line.startswith("painter6"))
-    assert sprayplan.robots.BUILTINS["painter6"].description in line
+    assert sprayplan.kinematics.robots.BUILTINS["painter6"].description in line
 
 
 def test_robot_urdf_loads_in_pinocchio(capsys):

@@ -10,10 +10,9 @@ from conftest import PAPER
 from scipy.spatial.transform import Rotation
 
 from sprayplan.errors import ScenarioError
-from sprayplan.methods import plan_scenario
-from sprayplan.results import Method
-from sprayplan.robots import urdf_text
-from sprayplan.scenario import check_timing, load_scenario
+from sprayplan.kinematics.robots import urdf_text
+from sprayplan.planning.results import Method
+from sprayplan.scenario import check_timing, load_scenario, plan_scenario
 from sprayplan.yamldoc import Reader
 
 

@@ -1,4 +1,4 @@
-"""Write ``src/sprayplan/robots/painter6.urdf`` and ``painter6_rail.urdf``, the built-ins.
+"""Write ``src/sprayplan/kinematics/robots/painter6.urdf`` and ``painter6_rail.urdf``, the built-ins.
 
 painter6 is sprayplan's own model of a 6-axis painting robot of the GR680 class (whose
 kinematic data are not public): a turret, a 0.95 m upper arm, a 1.1 m forearm and an oblique
@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-ROBOTS = Path(__file__).resolve().parents[1] / "src" / "sprayplan" / "robots"
+ROBOTS = Path(__file__).resolve().parents[1] / "src" / "sprayplan" / "kinematics" / "robots"
 OUT = ROBOTS / "painter6.urdf"
 OUT_RAIL = ROBOTS / "painter6_rail.urdf"
 RAIL = (-1.5, 1.5, 1.0, 5000.0)  # lower m, upper m, velocity m/s, effort N

@@ -23,14 +23,14 @@ from .errors import (
     ScenarioError,
     SprayPlanError,
 )
-from .limits import Limits
-from .methods import METHODS, plan_scenario, plan_with
-from .path import CartesianPath
-from .planner import plan
-from .results import Method, Plan, PlannerSettings
-from .robot import Robot
-from .scenario import Scenario, load_scenario
-from .trajectory import Trajectory
+from .kinematics.path import CartesianPath
+from .kinematics.robot import Robot
+from .planning.limits import Limits
+from .planning.methods import METHODS, plan_with
+from .planning.planner import plan
+from .planning.results import Method, Plan, PlannerSettings
+from .planning.trajectory import Trajectory
+from .scenario import Scenario, load_scenario, plan_scenario
 
 __all__ = [
     "__version__",

@@ -45,13 +45,13 @@ from .export import (
     write_output,
     write_trajectory,
 )
-from .methods import METHODS, plan_scenario
-from .results import Plan
+from .kinematics.robots import BUILTINS, builtin_names, urdf_text
+from .planning.methods import METHODS
+from .planning.results import Plan
+from .scenario import load_scenario, plan_scenario, read_robot_argument
 
-if TYPE_CHECKING:  # pragma: no cover
+if TYPE_CHECKING:  # pragma: no cover (imported where used: the CLI starts fast)
     from .painting.program import Program
-from .robots import BUILTINS, builtin_names, urdf_text
-from .scenario import load_scenario, read_robot_argument
 
 __all__ = ["main"]
 

@@ -9,7 +9,7 @@ waypoint) are corrected with a :class:`UserWarning` instead.
 
 The readers of the fields a scenario shares with a paint job (robot, tool, locked joints,
 limits, joint positions, timing) are public here, so that :mod:`sprayplan.painting.job` reads
-them the same way. Planning a scenario is :func:`sprayplan.methods.plan_scenario`.
+them the same way. Planning a scenario is :func:`plan_scenario`.
 
 Joint quantities come in two spellings: ``*_deg`` fields in degrees (revolute joints only)
 and unit-neutral fields in SI units per joint type, rad (rad/s, ...) for a revolute joint
@@ -35,15 +35,15 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from .drives import MotorModel, read_motor
 from .errors import ScenarioError
-from .limits import Limits
-from .methods import METHODS
-from .path import CartesianPath
-from .reach import WaypointUnreachable, check_waypoint_distances
-from .results import PlannerSettings
-from .robot import Robot, urdf_link_names
-from .robots import BUILTINS
+from .kinematics.drives import MotorModel, read_motor
+from .kinematics.path import CartesianPath
+from .kinematics.reach import WaypointUnreachable, check_waypoint_distances, check_waypoints
+from .kinematics.robot import Robot, urdf_link_names
+from .kinematics.robots import BUILTINS
+from .planning.limits import Limits
+from .planning.methods import METHODS, Progress, method_info, plan_with
+from .planning.results import Plan, PlannerSettings
 from .yamldoc import Key, Reader, describe, field_name, read_document
 
 __all__ = [
@@ -111,7 +111,7 @@ class Scenario:
         settings: planner settings (``sample_time``, ``output_dt``).
         seed_q: (n,) IK seed for the first waypoint [rad or m per joint], or ``None`` for the
             robot's home.
-        method: the method to plan with, a name of :data:`sprayplan.methods.METHODS`.
+        method: the method to plan with, a name of :data:`sprayplan.planning.methods.METHODS`.
         motor: the drives of the ``motor:`` block (for motor-side torques), or ``None``.
     """
 
@@ -147,7 +147,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
     A waypoint farther from the robot's base than any configuration reaches is refused here
     (``path.waypoints[i].xyz``, e.g. millimetres for metres); whether each waypoint can be
-    reached with its orientation is :func:`sprayplan.reach.check_waypoints`, at planning.
+    reached with its orientation is :func:`sprayplan.kinematics.reach.check_waypoints`, at planning.
     """
     source = Path(path)
     data, node = read_document(source)
@@ -631,3 +631,32 @@ def check_timing(
             f"too small: at least {path_time / output_dt:.3g} output samples "
             f"(at most {_MAX_SAMPLES:,})",
         )
+
+
+def plan_scenario(
+    scenario: Scenario,
+    method: str | None = None,
+    progress: Progress | None = None,
+) -> Plan:
+    """Plan a scenario with its method, or with ``method`` (one of :data:`METHODS`).
+
+    Args:
+        scenario: from :func:`sprayplan.scenario.load_scenario`.
+        method: overrides ``scenario.method`` when given.
+        progress: optional callback ``progress(stage, fraction_done)``.
+
+    Raises:
+        ScenarioError: unknown method.
+        IKError: a waypoint cannot be reached by itself (``WaypointUnreachable``, naming
+            it) or a path sample cannot be reached; its ``waypoint_index`` counts the file's
+            waypoints from 0 (repeated waypoints included).
+        PlanningError: the limits could not all be met.
+    """
+    name = scenario.method if method is None else method
+    method_info(name)  # an unknown method is the first thing to say
+    # each waypoint by itself first: an unreachable one is named, not a sample near it
+    check_waypoints(scenario.robot, scenario.path, scenario.seed_q, scenario.settings.ik)
+    return plan_with(
+        name, scenario.robot, scenario.path, scenario.limits, scenario.settings,
+        scenario.seed_q, progress,
+    )

@@ -3,7 +3,7 @@
 :func:`run_compare` solves the IK once (the planner's samples, Eq. 1) and runs on that joint path:
 
 ========================= =========================================================
-``lookahead``             the planner (:func:`sprayplan.planner.plan_joint_path`)
+``lookahead``             the planner (:func:`sprayplan.planning.planner.plan_joint_path`)
 ``lookahead-paper``       the planner with the paper's Eq. 7 rule
 ``linear``                the controller's linear move at the scenario's speed
 ``linear-equal-time``     the same move time-scaled to ``lookahead``'s cycle time
@@ -33,14 +33,14 @@ from typing import Any
 
 import numpy as np
 
-from ..baselines import plan_linear
 from ..errors import SprayPlanError
-from ..ik import JointPath
-from ..limits import Limits
-from ..methods import REGISTRY
-from ..planner import solve_joint_path
-from ..results import Plan
-from ..robot import Robot
+from ..kinematics.ik import JointPath
+from ..kinematics.robot import Robot
+from ..planning.baselines import plan_linear
+from ..planning.limits import Limits
+from ..planning.methods import REGISTRY
+from ..planning.planner import solve_joint_path
+from ..planning.results import Plan
 from ..scenario import Scenario, load_scenario
 from .dynamics import TorqueProfile, inertia_note, joint_torques
 from .motor import (

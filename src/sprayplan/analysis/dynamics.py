@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
-from ..trajectory import Trajectory
+from ..kinematics.robot import Robot
+from ..planning.trajectory import Trajectory
 
 __all__ = ["TorqueProfile", "joint_torques", "gravity_torques", "inertia_note"]
 

@@ -1,6 +1,6 @@
 """Every method on a paint job's path, and the film each one lays down, side by side.
 
-:func:`compare_job` lays the job's strokes (:mod:`sprayplan.painting.toolpath`), builds the
+:func:`compare_job` lays the job's strokes (:mod:`sprayplan.painting.strokes`), builds the
 program path (run-up, gun-axis approach, blends, strokes, U-turns: :func:`program_path`),
 and runs :func:`sprayplan.analysis.compare.run_compare` on it: the same joint samples for the
 look-ahead, the paper's rule, the linear move (at the set speed and at the look-ahead's cycle

@@ -25,26 +25,30 @@ joint ``i``, at every sample::
   joint alike, so neither the gear ratio nor ``eta`` changes a ratio between two methods: only
   the reflected inertia and the friction do.
 
-The drive data (:class:`~sprayplan.drives.MotorModel`, painter6's estimates, the scenario's
-``motor:`` block) live in :mod:`sprayplan.drives`, re-exported here.
+The drive data (:class:`~sprayplan.kinematics.drives.MotorModel`, painter6's estimates, the scenario's
+``motor:`` block) live in :mod:`sprayplan.kinematics.drives`, re-exported here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ..drives import BUILTIN_MOTORS, MOTOR_FIELDS, PAINTER6_MOTOR, MotorModel, motor_for, read_motor
-from ..robot import Robot
-from ..trajectory import Trajectory
+from ..kinematics.drives import (
+    BUILTIN_MOTORS,
+    MOTOR_FIELDS,
+    PAINTER6_MOTOR,
+    MotorModel,
+    motor_for,
+    read_motor,
+)
+from ..kinematics.robot import Robot
+from ..planning.trajectory import Trajectory
 from .dynamics import TorqueProfile, joint_torques
-
-if TYPE_CHECKING:  # pragma: no cover
-    pass
 
 INERTIA_FACTORS = tuple(float(x) for x in np.round(np.linspace(0.0, 3.0, 13), 12))
 """Rotor-inertia factors of the sensitivity sweep: 0 to 3x the estimate in steps of 0.25."""

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..export.atomic import write_directory
-from ..timing import sample_times
+from ..planning.timing import sample_times
 from .compare import REFERENCE, Comparison, MethodResult
 
 __all__ = [

@@ -10,7 +10,7 @@ the path: that is the stand-in here.
 :func:`plan_axis_limited`:
 
 1. The interpolator: the controller's linear move at the set speed
-   (:func:`sprayplan.baselines.plan_linear`), its joint setpoints ``q_ref(t)`` every
+   (:func:`sprayplan.planning.baselines.plan_linear`), its joint setpoints ``q_ref(t)`` every
    ``output_dt`` (constant TCP speed, trapezoidal ramps, blind to the joint limits).
 2. Each axis alone follows its setpoints with feed-forward and a critically damped correction,
    its acceleration clipped to the joint's limit (and its velocity to the joint's)::
@@ -43,14 +43,14 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..baselines import plan_linear
-from ..ik import JointPath
-from ..limits import Limits
-from ..path import CartesianPath
-from ..planner import solve_joint_path
-from ..results import Plan, PlannerSettings
-from ..robot import Robot
-from ..trajectory import Trajectory
+from ..kinematics.ik import JointPath
+from ..kinematics.path import CartesianPath
+from ..kinematics.robot import Robot
+from ..planning.baselines import plan_linear
+from ..planning.limits import Limits
+from ..planning.planner import solve_joint_path
+from ..planning.results import Plan, PlannerSettings
+from ..planning.trajectory import Trajectory
 
 __all__ = [
     "STANDIN",

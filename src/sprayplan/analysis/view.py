@@ -48,7 +48,7 @@ import pinocchio as pin
 from ..errors import OutputError, SprayPlanError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..robot import Robot
+    from ..kinematics.robot import Robot
 
 __all__ = [
     "DEFAULT_MAX_FRAMES",

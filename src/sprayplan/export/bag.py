@@ -46,7 +46,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from ..errors import OutputError
-from ..trajectory import Trajectory
+from ..planning.trajectory import Trajectory
 from .atomic import STDOUT, write_directory, write_output
 from .ros import GunEvents, gun_events_ns, nanoseconds
 

@@ -17,7 +17,7 @@ from typing import BinaryIO
 import numpy as np
 
 from ..errors import OutputError
-from ..trajectory import Trajectory
+from ..planning.trajectory import Trajectory
 from .atomic import write_output
 
 __all__ = ["csv_header", "write_csv", "read_csv", "CsvTable"]

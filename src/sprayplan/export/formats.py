@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
-from ..trajectory import Trajectory
+from ..planning.trajectory import Trajectory
 from .bag import write_bag
 from .csv import write_csv
 from .npz import write_npz

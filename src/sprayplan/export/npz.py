@@ -21,7 +21,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from ..trajectory import Trajectory
+from ..planning.trajectory import Trajectory
 from .atomic import write_output
 
 __all__ = ["NPZ_ARRAYS", "trajectory_arrays", "write_npz"]

@@ -62,7 +62,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from ..trajectory import Trajectory
+from ..planning.trajectory import Trajectory
 from .atomic import write_output
 
 __all__ = [

@@ -39,9 +39,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ScenarioError
-from ..limits import Limits
-from ..results import PlannerSettings
-from ..robot import Robot
+from ..kinematics.robot import Robot
+from ..planning.limits import Limits
+from ..planning.results import PlannerSettings
 from ..scenario import (
     check_timing,
     read_limits,
@@ -52,7 +52,8 @@ from ..yamldoc import Reader, describe, read_document
 from .film import SprayPattern
 from .part import MeshPart, Panel
 from .program import Approach, GunTiming
-from .toolpath import Brush, Raster, RasterPath, join_strokes, part_strokes
+from .raster import RasterPath, join_strokes
+from .strokes import Brush, Raster, part_strokes
 
 __all__ = ["Job", "FilmGrid", "load_job", "is_job_file"]
 

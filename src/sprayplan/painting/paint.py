@@ -1,7 +1,7 @@
 """The painting job end to end: a job in, a planned program and the film it lays down out.
 
 :func:`paint` is the second job of the product beside :func:`sprayplan.plan`: strokes over the
-part (:mod:`.toolpath`), the whole program planned (:mod:`.program`), and, when asked, the
+part (:mod:`.strokes`), joined by U-turns (:mod:`.raster`), the whole program planned (:mod:`.program`), and, when asked, the
 film (:mod:`.film`) computed from what the robot does: forward kinematics of the output
 joints gives the gun's pose at every output sample, the ``gun`` column says when paint
 leaves it. The same :func:`trajectory_film` serves any trajectory file (``sprayplan film``).
@@ -20,11 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
+from ..kinematics.robot import Robot
 from .film import FilmFigures, SprayPattern, deposit, film_figures
 from .job import Job
 from .part import SurfaceGrid
 from .program import Program, ProgramPath, plan_program
+from .raster import join_strokes
+from .strokes import part_strokes
 
 __all__ = [
     "Film",
@@ -207,10 +209,12 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
         IKError: a program point cannot be reached.
         PlanningError: the limits cannot all be met.
     """
+    # The chain, one stage per module: part -> strokes -> raster -> program -> film.
     if progress is not None:
         progress("tool path", 0.0)
-    raster = job.raster_path()
-    program = plan_program(
+    strokes = part_strokes(job.part, job.brush, job.raster)  # .strokes: planners per part
+    raster = join_strokes(strokes, job.brush)  # .raster: U-turns, one pose sequence
+    program = plan_program(  # .program: approach, the look-ahead, retract, gun events
         job.robot,
         raster,
         job.limits,
@@ -223,7 +227,7 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
     )
     if not with_film:
         return PaintResult(job, program)
-    grid = film_grid(job)
+    grid = film_grid(job)  # .part: the surface points the film is computed on
 
     def film_progress(done: int, total: int) -> None:
         if progress is not None:

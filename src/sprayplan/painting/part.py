@@ -1,6 +1,6 @@
 """Parts to paint: a flat :class:`Panel`, a :class:`MeshPart` loaded from a file, their surfaces.
 
-Conventions (shared with :mod:`sprayplan.painting.toolpath`):
+Conventions (shared with :mod:`sprayplan.painting.strokes`):
 
 * SI units: lengths in metres, areas in square metres. Mesh files are read as metres.
 * Every vector is in the base frame of the robot.

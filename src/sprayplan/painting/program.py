@@ -6,12 +6,12 @@ The program is planned in three pieces that join without a stop:
    through Ruckig, to the *clearance point* in front of the first stroke (``clearance``
    along the gun axis from the stroke's start), arriving there in motion along the gun
    axis, with the very velocity and acceleration the look-ahead trajectory has there;
-2. **The Cartesian program**, planned by the look-ahead (:func:`sprayplan.planner.plan`)
+2. **The Cartesian program**, planned by the look-ahead (:func:`sprayplan.planning.planner.plan`)
    like any path: a short *lead-in* before the clearance point (where that trajectory
    starts from rest; the robot never runs it, the joint move joins past it), the straight
    move along the gun axis onto the path, a tangent blend of radius ``blend_radius`` into
    the first stroke's overspray, the strokes and U-turns of the
-   :class:`~sprayplan.painting.toolpath.RasterPath`, and the mirror image at the end;
+   :class:`~sprayplan.painting.raster.RasterPath`, and the mirror image at the end;
 3. **Retract**, a Ruckig move from the state at the last clearance point back to
    ``home_q`` at rest.
 
@@ -34,13 +34,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import IKError, LimitViolation, PlanningError, ScenarioError
-from ..limits import Limits
-from ..path import CartesianPath
-from ..planner import plan
-from ..results import Plan, PlannerSettings
-from ..robot import Robot
-from ..trajectory import LimitCheck, Trajectory
-from .toolpath import RasterPath
+from ..kinematics.path import CartesianPath
+from ..kinematics.robot import Robot
+from ..planning.limits import Limits
+from ..planning.planner import plan
+from ..planning.results import Plan, PlannerSettings
+from ..planning.trajectory import LimitCheck, Trajectory
+from .raster import RasterPath
 
 __all__ = [
     "AT_SPEED_LEVEL",
@@ -355,7 +355,7 @@ class Program:
     def violation(self, tolerance: float = 1e-9) -> LimitViolation | None:
         """The worst limit the output breaks, as a :class:`~sprayplan.errors.LimitViolation`.
 
-        The same rules as :meth:`sprayplan.results.Plan.violation` (positions included),
+        The same rules as :meth:`sprayplan.planning.results.Plan.violation` (positions included),
         on the whole program's check.
         """
         whole = Plan(
@@ -543,7 +543,7 @@ def plan_program(
 
     Args:
         robot: the robot, its TCP frame at the gun tip.
-        raster: the joined strokes (:func:`~sprayplan.painting.toolpath.join_strokes`).
+        raster: the joined strokes (:func:`~sprayplan.painting.raster.join_strokes`).
         limits: TCP (painting) speed and joint limits.
         settings: planner settings.
         home_q: (n,) where the program starts and ends [rad]; the robot's home if ``None``.

@@ -1,0 +1,1908 @@
+"""Compiled kernels of the path's arc length and of the planner's stages after IK (numba).
+
+Nothing imports this module at ``import sprayplan``: :mod:`sprayplan.kernels.compiled` loads it where
+the IK backend setting asks for it or where it pays, so that a single plan in a fresh process
+never imports numba. Loading it in a process where numba runs already (the compiled IK) costs
+about 40 ms (the load-time check :func:`exact`, from numba's cache) and 45 ms more in the
+first plan (the other functions from the cache); compiling it the first time on an
+installation about 15 s (cached beside this file or in numba's user-wide cache; compiled in
+every process where neither is writable, see :data:`CACHED`, which AUTO then never does).
+
+Every kernel repeats, operation for operation, the floating-point arithmetic of the NumPy and
+SciPy code it replaces, so that both give the same bits (``tests/test_plan_kernel.py``; the
+CSV of a plan is byte-identical either way):
+
+* SciPy's ``BSpline.__call__`` (``_dierckx.evaluate_spline``: ``_find_interval``, the de Boor
+  recursion ``_deBoor_D``, then the sum over the ``k + 1`` coefficients from 0.0): the loops
+  for any degree (:func:`bspline_eval`), and for the degrees the planner evaluates (the joint
+  spline's quintic and its first three derivatives, the path's cubic and its derivative)
+  the recursion written out on scalars by :func:`de_boor_source` (a third faster);
+* SciPy's ``PPoly.__call__`` (``_ppoly.evaluate``: ``find_interval_ascending``, then
+  ``evaluate_poly1``, the powers of ``x - x_i`` by repeated products);
+* NumPy's ``np.linalg.norm(x, axis=-1)`` of 3-vectors, ``sqrt((x0^2 + x1^2) + x2^2)``;
+* NumPy's ``(m, 8) @ (8,)`` of the 8-point Gauss-Legendre rule, which OpenBLAS sums with its
+  ``dgemv_t`` kernels: four fused multiply-add lanes for each group of four rows, two SSE
+  lanes for a remaining pair, four plain lanes for a last odd row, and ``ddot`` (fused,
+  sequential) when there is one row only;
+* the NumPy of the stages (``lookahead``, ``filters``, ``timing``, ``planner``,
+  ``trajectory``): element-wise operations in the same order (``np.minimum`` and
+  ``np.maximum`` with their NaN rule), cumulative sums left to right as ``np.cumsum``, maxima
+  and minima (exact in any order), NumPy's first-maximum ``argmax``.
+
+:func:`exact` checks the orders that depend on the installation (NumPy's norm, the BLAS
+kernels, SciPy's evaluations) at load time; the kernels are not used where they differ.
+
+Two rules keep them fast: a helper inlined into a loop takes scalars, not arrays, when it
+branches (numba counts references to array arguments on every call otherwise), and where the
+NumPy code divides, the kernels divide too (a multiplication by a reciprocal has other bits):
+the rounds of the refinement that need only the factors of :func:`required_factor` skip the
+divisions that cannot change them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from llvmlite import ir as _ir
+from numba import types
+from numba.extending import intrinsic
+
+__all__ = ["CACHED", "exact"]
+
+#: Whether numba caches the compiled functions (a writable cache directory exists); if not,
+#: they are compiled in every process that loads this module.
+CACHED = True
+
+
+def _jit(func=None, *, inline: str = "never"):
+    """``numba.njit(cache=True)(func)``, or uncached where no cache directory is writable."""
+    global CACHED
+    if func is None:
+        return lambda f: _jit(f, inline=inline)
+    try:
+        return numba.njit(cache=True, inline=inline, error_model="numpy")(func)
+    except RuntimeError:
+        CACHED = False
+        return numba.njit(cache=False, inline=inline, error_model="numpy")(func)
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """``a * b + c`` rounded once (LLVM's fma)."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        dbl = _ir.DoubleType()
+        fnty = _ir.FunctionType(dbl, [dbl, dbl, dbl])
+        fn = builder.module.declare_intrinsic("llvm.fma", [dbl], fnty)
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+# ---------------------------------------------------------------------- SciPy's splines
+@_jit(inline="always")
+def _bspline_interval(t, k, n, x, prev):
+    """SciPy's ``_find_interval`` with extrapolation: ``t[l] <= x < t[l + 1]``, -1 for NaN."""
+    if x != x:
+        return -1
+    l = prev if (k < prev and prev < n) else k  # noqa: E741
+    while x < t[l] and l != k:
+        l -= 1  # noqa: E741
+    l += 1  # noqa: E741
+    while x >= t[l] and l != n:
+        l += 1  # noqa: E741
+    return l - 1
+
+
+@_jit(inline="always")
+def _de_boor(t, x, k, ell, m, h, hh):
+    """SciPy's ``_deBoor_D``: the k + 1 non-zero B-splines' ``m``-th derivatives into h."""
+    h[0] = 1.0
+    for j in range(1, k - m + 1):
+        for i in range(j):
+            hh[i] = h[i]
+        h[0] = 0.0
+        for n in range(1, j + 1):
+            xb = t[ell + n]
+            xa = t[ell + n - j]
+            if xb == xa:
+                h[n] = 0.0
+                continue
+            w = hh[n - 1] / (xb - xa)
+            h[n - 1] += w * (xb - x)
+            h[n] = w * (x - xa)
+    for j in range(k - m + 1, k + 1):
+        for i in range(j):
+            hh[i] = h[i]
+        h[0] = 0.0
+        for n in range(1, j + 1):
+            xb = t[ell + n]
+            xa = t[ell + n - j]
+            if xb == xa:
+                h[n] = 0.0
+                continue
+            w = j * hh[n - 1] / (xb - xa)
+            h[n - 1] -= w
+            h[n] = w
+
+
+# ---------------------------------------------------------------------- the written-out recursions
+def de_boor_source(k: int, m: int) -> str:
+    """Source of ``_de_boor{k}_{m}``: :func:`_de_boor` for degree k and derivative m written out.
+
+    The same operations in the same order on local variables (a level's ``hh`` are the values
+    the previous level left); where SciPy skips an update for equal knots (``continue``), the
+    written-out code selects the value it would keep. ``tests/test_plan_kernel.py`` checks that
+    the functions below are this function's output.
+    """
+    lines: list[str] = []
+    knots: dict[int, str] = {}
+    count = [0]
+
+    def name(prefix: str) -> str:
+        count[0] += 1
+        return f"{prefix}{count[0]}"
+
+    def knot(offset: int) -> str:
+        if offset not in knots:
+            var = f"t{'m' if offset < 0 else 'p'}{abs(offset)}"
+            index = "l" if offset == 0 else f"l {'-' if offset < 0 else '+'} {abs(offset)}"
+            lines.append(f"    {var} = t[{index}]")
+            knots[offset] = var
+        return knots[offset]
+
+    h = {0: "1.0"}
+    for j in range(1, k + 1):
+        hh = dict(h)
+        h[0] = "0.0"
+        for n in range(1, j + 1):
+            xb, xa = knot(n), knot(n - j)
+            same, w, lo, hi = name("s"), name("w"), name("h"), name("h")
+            lines.append(f"    {same} = {xb} == {xa}")
+            if j > k - m:  # a derivative level
+                lines.append(f"    {w} = {j}.0 * {hh[n - 1]} / ({xb} - {xa})")
+                lines.append(f"    {lo} = {h[n - 1]} if {same} else {h[n - 1]} - {w}")
+                lines.append(f"    {hi} = 0.0 if {same} else {w}")
+            else:
+                lines.append(f"    {w} = {hh[n - 1]} / ({xb} - {xa})")
+                lines.append(f"    {lo} = {h[n - 1]} if {same} else {h[n - 1]} + {w} * ({xb} - x)")
+                lines.append(f"    {hi} = 0.0 if {same} else {w} * (x - {xa})")
+            h[n - 1], h[n] = lo, hi
+    head = [
+        '@_jit(inline="always")',
+        f"def _de_boor{k}_{m}(t, l, x):  # noqa: E741",
+        f'    """:func:`_de_boor` for k = {k}, m = {m}, written out by :func:`de_boor_source`."""',
+    ]
+    return "\n".join(head + lines + [f"    return {', '.join(h[i] for i in range(k + 1))}"])
+
+
+#: The (degree, derivative) pairs written out: the joint spline q(s) and its first three
+#: derivatives, the path's cubic and its derivative.
+WRITTEN_OUT = ((2, 0), (3, 0), (5, 0), (5, 1), (5, 2), (5, 3))
+
+
+def eval5_source(m: int) -> str:
+    """Source of ``_eval5_{m}``: :func:`bspline_eval` for degree 5 and derivative m.
+
+    With the written-out ``_de_boor5_{m}``; ``tests/test_plan_kernel.py`` checks that the
+    functions below are this function's output.
+    """
+    return EVAL5_TEMPLATE.replace("{m}", str(m)).replace("'''", '"""')
+
+
+EVAL5_TEMPLATE = """@_jit
+def _eval5_{m}(t, c, x, out):
+    ''':func:`bspline_eval` for k = 5, nu = {m}, two points at a time.
+
+    Two independent chains of divisions, which the processor overlaps; one point at a time
+    after a NaN and at the end.
+    '''
+    m = x.shape[0]
+    d = c.shape[1]
+    n = t.shape[0] - 6
+    interval = 5
+    p = 0
+    while p + 1 < m:
+        x0 = x[p]
+        x1 = x[p + 1]
+        l0 = _bspline_interval(t, 5, n, x0, interval)
+        l1 = _bspline_interval(t, 5, n, x1, l0 if l0 >= 0 else 5)
+        if l0 < 0 or l1 < 0:
+            break
+        interval = l1
+        a0, a1, a2, a3, a4, a5 = _de_boor5_{m}(t, l0, x0)
+        b0, b1, b2, b3, b4, b5 = _de_boor5_{m}(t, l1, x1)
+        for jp in range(d):
+            out[p, jp] = _sum5(c, l0, jp, a0, a1, a2, a3, a4, a5)
+            out[p + 1, jp] = _sum5(c, l1, jp, b0, b1, b2, b3, b4, b5)
+        p += 2
+    while p < m:
+        xv = x[p]
+        l = _bspline_interval(t, 5, n, xv, interval)  # noqa: E741
+        if l < 0:
+            for jp in range(d):
+                out[p, jp] = np.nan
+        else:
+            interval = l
+            a0, a1, a2, a3, a4, a5 = _de_boor5_{m}(t, l, xv)
+            for jp in range(d):
+                out[p, jp] = _sum5(c, l, jp, a0, a1, a2, a3, a4, a5)
+        p += 1"""
+
+
+# ------------------------------------------- generated: de_boor_source(k, m) for WRITTEN_OUT
+@_jit(inline="always")
+def _de_boor2_0(t, l, x):  # noqa: E741
+    """:func:`_de_boor` for k = 2, m = 0, written out by :func:`de_boor_source`."""
+    tp1 = t[l + 1]
+    tp0 = t[l]
+    s1 = tp1 == tp0
+    w2 = 1.0 / (tp1 - tp0)
+    h3 = 0.0 if s1 else 0.0 + w2 * (tp1 - x)
+    h4 = 0.0 if s1 else w2 * (x - tp0)
+    tm1 = t[l - 1]
+    s5 = tp1 == tm1
+    w6 = h3 / (tp1 - tm1)
+    h7 = 0.0 if s5 else 0.0 + w6 * (tp1 - x)
+    h8 = 0.0 if s5 else w6 * (x - tm1)
+    tp2 = t[l + 2]
+    s9 = tp2 == tp0
+    w10 = h4 / (tp2 - tp0)
+    h11 = h8 if s9 else h8 + w10 * (tp2 - x)
+    h12 = 0.0 if s9 else w10 * (x - tp0)
+    return h7, h11, h12
+
+
+@_jit(inline="always")
+def _de_boor3_0(t, l, x):  # noqa: E741
+    """:func:`_de_boor` for k = 3, m = 0, written out by :func:`de_boor_source`."""
+    tp1 = t[l + 1]
+    tp0 = t[l]
+    s1 = tp1 == tp0
+    w2 = 1.0 / (tp1 - tp0)
+    h3 = 0.0 if s1 else 0.0 + w2 * (tp1 - x)
+    h4 = 0.0 if s1 else w2 * (x - tp0)
+    tm1 = t[l - 1]
+    s5 = tp1 == tm1
+    w6 = h3 / (tp1 - tm1)
+    h7 = 0.0 if s5 else 0.0 + w6 * (tp1 - x)
+    h8 = 0.0 if s5 else w6 * (x - tm1)
+    tp2 = t[l + 2]
+    s9 = tp2 == tp0
+    w10 = h4 / (tp2 - tp0)
+    h11 = h8 if s9 else h8 + w10 * (tp2 - x)
+    h12 = 0.0 if s9 else w10 * (x - tp0)
+    tm2 = t[l - 2]
+    s13 = tp1 == tm2
+    w14 = h7 / (tp1 - tm2)
+    h15 = 0.0 if s13 else 0.0 + w14 * (tp1 - x)
+    h16 = 0.0 if s13 else w14 * (x - tm2)
+    s17 = tp2 == tm1
+    w18 = h11 / (tp2 - tm1)
+    h19 = h16 if s17 else h16 + w18 * (tp2 - x)
+    h20 = 0.0 if s17 else w18 * (x - tm1)
+    tp3 = t[l + 3]
+    s21 = tp3 == tp0
+    w22 = h12 / (tp3 - tp0)
+    h23 = h20 if s21 else h20 + w22 * (tp3 - x)
+    h24 = 0.0 if s21 else w22 * (x - tp0)
+    return h15, h19, h23, h24
+
+
+@_jit(inline="always")
+def _de_boor5_0(t, l, x):  # noqa: E741
+    """:func:`_de_boor` for k = 5, m = 0, written out by :func:`de_boor_source`."""
+    tp1 = t[l + 1]
+    tp0 = t[l]
+    s1 = tp1 == tp0
+    w2 = 1.0 / (tp1 - tp0)
+    h3 = 0.0 if s1 else 0.0 + w2 * (tp1 - x)
+    h4 = 0.0 if s1 else w2 * (x - tp0)
+    tm1 = t[l - 1]
+    s5 = tp1 == tm1
+    w6 = h3 / (tp1 - tm1)
+    h7 = 0.0 if s5 else 0.0 + w6 * (tp1 - x)
+    h8 = 0.0 if s5 else w6 * (x - tm1)
+    tp2 = t[l + 2]
+    s9 = tp2 == tp0
+    w10 = h4 / (tp2 - tp0)
+    h11 = h8 if s9 else h8 + w10 * (tp2 - x)
+    h12 = 0.0 if s9 else w10 * (x - tp0)
+    tm2 = t[l - 2]
+    s13 = tp1 == tm2
+    w14 = h7 / (tp1 - tm2)
+    h15 = 0.0 if s13 else 0.0 + w14 * (tp1 - x)
+    h16 = 0.0 if s13 else w14 * (x - tm2)
+    s17 = tp2 == tm1
+    w18 = h11 / (tp2 - tm1)
+    h19 = h16 if s17 else h16 + w18 * (tp2 - x)
+    h20 = 0.0 if s17 else w18 * (x - tm1)
+    tp3 = t[l + 3]
+    s21 = tp3 == tp0
+    w22 = h12 / (tp3 - tp0)
+    h23 = h20 if s21 else h20 + w22 * (tp3 - x)
+    h24 = 0.0 if s21 else w22 * (x - tp0)
+    tm3 = t[l - 3]
+    s25 = tp1 == tm3
+    w26 = h15 / (tp1 - tm3)
+    h27 = 0.0 if s25 else 0.0 + w26 * (tp1 - x)
+    h28 = 0.0 if s25 else w26 * (x - tm3)
+    s29 = tp2 == tm2
+    w30 = h19 / (tp2 - tm2)
+    h31 = h28 if s29 else h28 + w30 * (tp2 - x)
+    h32 = 0.0 if s29 else w30 * (x - tm2)
+    s33 = tp3 == tm1
+    w34 = h23 / (tp3 - tm1)
+    h35 = h32 if s33 else h32 + w34 * (tp3 - x)
+    h36 = 0.0 if s33 else w34 * (x - tm1)
+    tp4 = t[l + 4]
+    s37 = tp4 == tp0
+    w38 = h24 / (tp4 - tp0)
+    h39 = h36 if s37 else h36 + w38 * (tp4 - x)
+    h40 = 0.0 if s37 else w38 * (x - tp0)
+    tm4 = t[l - 4]
+    s41 = tp1 == tm4
+    w42 = h27 / (tp1 - tm4)
+    h43 = 0.0 if s41 else 0.0 + w42 * (tp1 - x)
+    h44 = 0.0 if s41 else w42 * (x - tm4)
+    s45 = tp2 == tm3
+    w46 = h31 / (tp2 - tm3)
+    h47 = h44 if s45 else h44 + w46 * (tp2 - x)
+    h48 = 0.0 if s45 else w46 * (x - tm3)
+    s49 = tp3 == tm2
+    w50 = h35 / (tp3 - tm2)
+    h51 = h48 if s49 else h48 + w50 * (tp3 - x)
+    h52 = 0.0 if s49 else w50 * (x - tm2)
+    s53 = tp4 == tm1
+    w54 = h39 / (tp4 - tm1)
+    h55 = h52 if s53 else h52 + w54 * (tp4 - x)
+    h56 = 0.0 if s53 else w54 * (x - tm1)
+    tp5 = t[l + 5]
+    s57 = tp5 == tp0
+    w58 = h40 / (tp5 - tp0)
+    h59 = h56 if s57 else h56 + w58 * (tp5 - x)
+    h60 = 0.0 if s57 else w58 * (x - tp0)
+    return h43, h47, h51, h55, h59, h60
+
+
+@_jit(inline="always")
+def _de_boor5_1(t, l, x):  # noqa: E741
+    """:func:`_de_boor` for k = 5, m = 1, written out by :func:`de_boor_source`."""
+    tp1 = t[l + 1]
+    tp0 = t[l]
+    s1 = tp1 == tp0
+    w2 = 1.0 / (tp1 - tp0)
+    h3 = 0.0 if s1 else 0.0 + w2 * (tp1 - x)
+    h4 = 0.0 if s1 else w2 * (x - tp0)
+    tm1 = t[l - 1]
+    s5 = tp1 == tm1
+    w6 = h3 / (tp1 - tm1)
+    h7 = 0.0 if s5 else 0.0 + w6 * (tp1 - x)
+    h8 = 0.0 if s5 else w6 * (x - tm1)
+    tp2 = t[l + 2]
+    s9 = tp2 == tp0
+    w10 = h4 / (tp2 - tp0)
+    h11 = h8 if s9 else h8 + w10 * (tp2 - x)
+    h12 = 0.0 if s9 else w10 * (x - tp0)
+    tm2 = t[l - 2]
+    s13 = tp1 == tm2
+    w14 = h7 / (tp1 - tm2)
+    h15 = 0.0 if s13 else 0.0 + w14 * (tp1 - x)
+    h16 = 0.0 if s13 else w14 * (x - tm2)
+    s17 = tp2 == tm1
+    w18 = h11 / (tp2 - tm1)
+    h19 = h16 if s17 else h16 + w18 * (tp2 - x)
+    h20 = 0.0 if s17 else w18 * (x - tm1)
+    tp3 = t[l + 3]
+    s21 = tp3 == tp0
+    w22 = h12 / (tp3 - tp0)
+    h23 = h20 if s21 else h20 + w22 * (tp3 - x)
+    h24 = 0.0 if s21 else w22 * (x - tp0)
+    tm3 = t[l - 3]
+    s25 = tp1 == tm3
+    w26 = h15 / (tp1 - tm3)
+    h27 = 0.0 if s25 else 0.0 + w26 * (tp1 - x)
+    h28 = 0.0 if s25 else w26 * (x - tm3)
+    s29 = tp2 == tm2
+    w30 = h19 / (tp2 - tm2)
+    h31 = h28 if s29 else h28 + w30 * (tp2 - x)
+    h32 = 0.0 if s29 else w30 * (x - tm2)
+    s33 = tp3 == tm1
+    w34 = h23 / (tp3 - tm1)
+    h35 = h32 if s33 else h32 + w34 * (tp3 - x)
+    h36 = 0.0 if s33 else w34 * (x - tm1)
+    tp4 = t[l + 4]
+    s37 = tp4 == tp0
+    w38 = h24 / (tp4 - tp0)
+    h39 = h36 if s37 else h36 + w38 * (tp4 - x)
+    h40 = 0.0 if s37 else w38 * (x - tp0)
+    tm4 = t[l - 4]
+    s41 = tp1 == tm4
+    w42 = 5.0 * h27 / (tp1 - tm4)
+    h43 = 0.0 if s41 else 0.0 - w42
+    h44 = 0.0 if s41 else w42
+    s45 = tp2 == tm3
+    w46 = 5.0 * h31 / (tp2 - tm3)
+    h47 = h44 if s45 else h44 - w46
+    h48 = 0.0 if s45 else w46
+    s49 = tp3 == tm2
+    w50 = 5.0 * h35 / (tp3 - tm2)
+    h51 = h48 if s49 else h48 - w50
+    h52 = 0.0 if s49 else w50
+    s53 = tp4 == tm1
+    w54 = 5.0 * h39 / (tp4 - tm1)
+    h55 = h52 if s53 else h52 - w54
+    h56 = 0.0 if s53 else w54
+    tp5 = t[l + 5]
+    s57 = tp5 == tp0
+    w58 = 5.0 * h40 / (tp5 - tp0)
+    h59 = h56 if s57 else h56 - w58
+    h60 = 0.0 if s57 else w58
+    return h43, h47, h51, h55, h59, h60
+
+
+@_jit(inline="always")
+def _de_boor5_2(t, l, x):  # noqa: E741
+    """:func:`_de_boor` for k = 5, m = 2, written out by :func:`de_boor_source`."""
+    tp1 = t[l + 1]
+    tp0 = t[l]
+    s1 = tp1 == tp0
+    w2 = 1.0 / (tp1 - tp0)
+    h3 = 0.0 if s1 else 0.0 + w2 * (tp1 - x)
+    h4 = 0.0 if s1 else w2 * (x - tp0)
+    tm1 = t[l - 1]
+    s5 = tp1 == tm1
+    w6 = h3 / (tp1 - tm1)
+    h7 = 0.0 if s5 else 0.0 + w6 * (tp1 - x)
+    h8 = 0.0 if s5 else w6 * (x - tm1)
+    tp2 = t[l + 2]
+    s9 = tp2 == tp0
+    w10 = h4 / (tp2 - tp0)
+    h11 = h8 if s9 else h8 + w10 * (tp2 - x)
+    h12 = 0.0 if s9 else w10 * (x - tp0)
+    tm2 = t[l - 2]
+    s13 = tp1 == tm2
+    w14 = h7 / (tp1 - tm2)
+    h15 = 0.0 if s13 else 0.0 + w14 * (tp1 - x)
+    h16 = 0.0 if s13 else w14 * (x - tm2)
+    s17 = tp2 == tm1
+    w18 = h11 / (tp2 - tm1)
+    h19 = h16 if s17 else h16 + w18 * (tp2 - x)
+    h20 = 0.0 if s17 else w18 * (x - tm1)
+    tp3 = t[l + 3]
+    s21 = tp3 == tp0
+    w22 = h12 / (tp3 - tp0)
+    h23 = h20 if s21 else h20 + w22 * (tp3 - x)
+    h24 = 0.0 if s21 else w22 * (x - tp0)
+    tm3 = t[l - 3]
+    s25 = tp1 == tm3
+    w26 = 4.0 * h15 / (tp1 - tm3)
+    h27 = 0.0 if s25 else 0.0 - w26
+    h28 = 0.0 if s25 else w26
+    s29 = tp2 == tm2
+    w30 = 4.0 * h19 / (tp2 - tm2)
+    h31 = h28 if s29 else h28 - w30
+    h32 = 0.0 if s29 else w30
+    s33 = tp3 == tm1
+    w34 = 4.0 * h23 / (tp3 - tm1)
+    h35 = h32 if s33 else h32 - w34
+    h36 = 0.0 if s33 else w34
+    tp4 = t[l + 4]
+    s37 = tp4 == tp0
+    w38 = 4.0 * h24 / (tp4 - tp0)
+    h39 = h36 if s37 else h36 - w38
+    h40 = 0.0 if s37 else w38
+    tm4 = t[l - 4]
+    s41 = tp1 == tm4
+    w42 = 5.0 * h27 / (tp1 - tm4)
+    h43 = 0.0 if s41 else 0.0 - w42
+    h44 = 0.0 if s41 else w42
+    s45 = tp2 == tm3
+    w46 = 5.0 * h31 / (tp2 - tm3)
+    h47 = h44 if s45 else h44 - w46
+    h48 = 0.0 if s45 else w46
+    s49 = tp3 == tm2
+    w50 = 5.0 * h35 / (tp3 - tm2)
+    h51 = h48 if s49 else h48 - w50
+    h52 = 0.0 if s49 else w50
+    s53 = tp4 == tm1
+    w54 = 5.0 * h39 / (tp4 - tm1)
+    h55 = h52 if s53 else h52 - w54
+    h56 = 0.0 if s53 else w54
+    tp5 = t[l + 5]
+    s57 = tp5 == tp0
+    w58 = 5.0 * h40 / (tp5 - tp0)
+    h59 = h56 if s57 else h56 - w58
+    h60 = 0.0 if s57 else w58
+    return h43, h47, h51, h55, h59, h60
+
+
+@_jit(inline="always")
+def _de_boor5_3(t, l, x):  # noqa: E741
+    """:func:`_de_boor` for k = 5, m = 3, written out by :func:`de_boor_source`."""
+    tp1 = t[l + 1]
+    tp0 = t[l]
+    s1 = tp1 == tp0
+    w2 = 1.0 / (tp1 - tp0)
+    h3 = 0.0 if s1 else 0.0 + w2 * (tp1 - x)
+    h4 = 0.0 if s1 else w2 * (x - tp0)
+    tm1 = t[l - 1]
+    s5 = tp1 == tm1
+    w6 = h3 / (tp1 - tm1)
+    h7 = 0.0 if s5 else 0.0 + w6 * (tp1 - x)
+    h8 = 0.0 if s5 else w6 * (x - tm1)
+    tp2 = t[l + 2]
+    s9 = tp2 == tp0
+    w10 = h4 / (tp2 - tp0)
+    h11 = h8 if s9 else h8 + w10 * (tp2 - x)
+    h12 = 0.0 if s9 else w10 * (x - tp0)
+    tm2 = t[l - 2]
+    s13 = tp1 == tm2
+    w14 = 3.0 * h7 / (tp1 - tm2)
+    h15 = 0.0 if s13 else 0.0 - w14
+    h16 = 0.0 if s13 else w14
+    s17 = tp2 == tm1
+    w18 = 3.0 * h11 / (tp2 - tm1)
+    h19 = h16 if s17 else h16 - w18
+    h20 = 0.0 if s17 else w18
+    tp3 = t[l + 3]
+    s21 = tp3 == tp0
+    w22 = 3.0 * h12 / (tp3 - tp0)
+    h23 = h20 if s21 else h20 - w22
+    h24 = 0.0 if s21 else w22
+    tm3 = t[l - 3]
+    s25 = tp1 == tm3
+    w26 = 4.0 * h15 / (tp1 - tm3)
+    h27 = 0.0 if s25 else 0.0 - w26
+    h28 = 0.0 if s25 else w26
+    s29 = tp2 == tm2
+    w30 = 4.0 * h19 / (tp2 - tm2)
+    h31 = h28 if s29 else h28 - w30
+    h32 = 0.0 if s29 else w30
+    s33 = tp3 == tm1
+    w34 = 4.0 * h23 / (tp3 - tm1)
+    h35 = h32 if s33 else h32 - w34
+    h36 = 0.0 if s33 else w34
+    tp4 = t[l + 4]
+    s37 = tp4 == tp0
+    w38 = 4.0 * h24 / (tp4 - tp0)
+    h39 = h36 if s37 else h36 - w38
+    h40 = 0.0 if s37 else w38
+    tm4 = t[l - 4]
+    s41 = tp1 == tm4
+    w42 = 5.0 * h27 / (tp1 - tm4)
+    h43 = 0.0 if s41 else 0.0 - w42
+    h44 = 0.0 if s41 else w42
+    s45 = tp2 == tm3
+    w46 = 5.0 * h31 / (tp2 - tm3)
+    h47 = h44 if s45 else h44 - w46
+    h48 = 0.0 if s45 else w46
+    s49 = tp3 == tm2
+    w50 = 5.0 * h35 / (tp3 - tm2)
+    h51 = h48 if s49 else h48 - w50
+    h52 = 0.0 if s49 else w50
+    s53 = tp4 == tm1
+    w54 = 5.0 * h39 / (tp4 - tm1)
+    h55 = h52 if s53 else h52 - w54
+    h56 = 0.0 if s53 else w54
+    tp5 = t[l + 5]
+    s57 = tp5 == tp0
+    w58 = 5.0 * h40 / (tp5 - tp0)
+    h59 = h56 if s57 else h56 - w58
+    h60 = 0.0 if s57 else w58
+    return h43, h47, h51, h55, h59, h60
+
+
+@_jit(inline="always")
+def _sum5(c, l, jp, b0, b1, b2, b3, b4, b5):  # noqa: E741
+    """SciPy's ``sum_a c[l - 5 + a, jp] * b_a``, from 0.0, left to right."""
+    return (
+        ((((0.0 + c[l - 5, jp] * b0) + c[l - 4, jp] * b1) + c[l - 3, jp] * b2) + c[l - 2, jp] * b3)
+        + c[l - 1, jp] * b4
+    ) + c[l, jp] * b5
+
+
+@_jit
+def _eval5_0(t, c, x, out):
+    """:func:`bspline_eval` for k = 5, nu = 0, two points at a time.
+
+    Two independent chains of divisions, which the processor overlaps; one point at a time
+    after a NaN and at the end.
+    """
+    m = x.shape[0]
+    d = c.shape[1]
+    n = t.shape[0] - 6
+    interval = 5
+    p = 0
+    while p + 1 < m:
+        x0 = x[p]
+        x1 = x[p + 1]
+        l0 = _bspline_interval(t, 5, n, x0, interval)
+        l1 = _bspline_interval(t, 5, n, x1, l0 if l0 >= 0 else 5)
+        if l0 < 0 or l1 < 0:
+            break
+        interval = l1
+        a0, a1, a2, a3, a4, a5 = _de_boor5_0(t, l0, x0)
+        b0, b1, b2, b3, b4, b5 = _de_boor5_0(t, l1, x1)
+        for jp in range(d):
+            out[p, jp] = _sum5(c, l0, jp, a0, a1, a2, a3, a4, a5)
+            out[p + 1, jp] = _sum5(c, l1, jp, b0, b1, b2, b3, b4, b5)
+        p += 2
+    while p < m:
+        xv = x[p]
+        l = _bspline_interval(t, 5, n, xv, interval)  # noqa: E741
+        if l < 0:
+            for jp in range(d):
+                out[p, jp] = np.nan
+        else:
+            interval = l
+            a0, a1, a2, a3, a4, a5 = _de_boor5_0(t, l, xv)
+            for jp in range(d):
+                out[p, jp] = _sum5(c, l, jp, a0, a1, a2, a3, a4, a5)
+        p += 1
+
+
+@_jit
+def _eval5_1(t, c, x, out):
+    """:func:`bspline_eval` for k = 5, nu = 1, two points at a time.
+
+    Two independent chains of divisions, which the processor overlaps; one point at a time
+    after a NaN and at the end.
+    """
+    m = x.shape[0]
+    d = c.shape[1]
+    n = t.shape[0] - 6
+    interval = 5
+    p = 0
+    while p + 1 < m:
+        x0 = x[p]
+        x1 = x[p + 1]
+        l0 = _bspline_interval(t, 5, n, x0, interval)
+        l1 = _bspline_interval(t, 5, n, x1, l0 if l0 >= 0 else 5)
+        if l0 < 0 or l1 < 0:
+            break
+        interval = l1
+        a0, a1, a2, a3, a4, a5 = _de_boor5_1(t, l0, x0)
+        b0, b1, b2, b3, b4, b5 = _de_boor5_1(t, l1, x1)
+        for jp in range(d):
+            out[p, jp] = _sum5(c, l0, jp, a0, a1, a2, a3, a4, a5)
+            out[p + 1, jp] = _sum5(c, l1, jp, b0, b1, b2, b3, b4, b5)
+        p += 2
+    while p < m:
+        xv = x[p]
+        l = _bspline_interval(t, 5, n, xv, interval)  # noqa: E741
+        if l < 0:
+            for jp in range(d):
+                out[p, jp] = np.nan
+        else:
+            interval = l
+            a0, a1, a2, a3, a4, a5 = _de_boor5_1(t, l, xv)
+            for jp in range(d):
+                out[p, jp] = _sum5(c, l, jp, a0, a1, a2, a3, a4, a5)
+        p += 1
+
+
+@_jit
+def _eval5_2(t, c, x, out):
+    """:func:`bspline_eval` for k = 5, nu = 2, two points at a time.
+
+    Two independent chains of divisions, which the processor overlaps; one point at a time
+    after a NaN and at the end.
+    """
+    m = x.shape[0]
+    d = c.shape[1]
+    n = t.shape[0] - 6
+    interval = 5
+    p = 0
+    while p + 1 < m:
+        x0 = x[p]
+        x1 = x[p + 1]
+        l0 = _bspline_interval(t, 5, n, x0, interval)
+        l1 = _bspline_interval(t, 5, n, x1, l0 if l0 >= 0 else 5)
+        if l0 < 0 or l1 < 0:
+            break
+        interval = l1
+        a0, a1, a2, a3, a4, a5 = _de_boor5_2(t, l0, x0)
+        b0, b1, b2, b3, b4, b5 = _de_boor5_2(t, l1, x1)
+        for jp in range(d):
+            out[p, jp] = _sum5(c, l0, jp, a0, a1, a2, a3, a4, a5)
+            out[p + 1, jp] = _sum5(c, l1, jp, b0, b1, b2, b3, b4, b5)
+        p += 2
+    while p < m:
+        xv = x[p]
+        l = _bspline_interval(t, 5, n, xv, interval)  # noqa: E741
+        if l < 0:
+            for jp in range(d):
+                out[p, jp] = np.nan
+        else:
+            interval = l
+            a0, a1, a2, a3, a4, a5 = _de_boor5_2(t, l, xv)
+            for jp in range(d):
+                out[p, jp] = _sum5(c, l, jp, a0, a1, a2, a3, a4, a5)
+        p += 1
+
+
+@_jit
+def _eval5_3(t, c, x, out):
+    """:func:`bspline_eval` for k = 5, nu = 3, two points at a time.
+
+    Two independent chains of divisions, which the processor overlaps; one point at a time
+    after a NaN and at the end.
+    """
+    m = x.shape[0]
+    d = c.shape[1]
+    n = t.shape[0] - 6
+    interval = 5
+    p = 0
+    while p + 1 < m:
+        x0 = x[p]
+        x1 = x[p + 1]
+        l0 = _bspline_interval(t, 5, n, x0, interval)
+        l1 = _bspline_interval(t, 5, n, x1, l0 if l0 >= 0 else 5)
+        if l0 < 0 or l1 < 0:
+            break
+        interval = l1
+        a0, a1, a2, a3, a4, a5 = _de_boor5_3(t, l0, x0)
+        b0, b1, b2, b3, b4, b5 = _de_boor5_3(t, l1, x1)
+        for jp in range(d):
+            out[p, jp] = _sum5(c, l0, jp, a0, a1, a2, a3, a4, a5)
+            out[p + 1, jp] = _sum5(c, l1, jp, b0, b1, b2, b3, b4, b5)
+        p += 2
+    while p < m:
+        xv = x[p]
+        l = _bspline_interval(t, 5, n, xv, interval)  # noqa: E741
+        if l < 0:
+            for jp in range(d):
+                out[p, jp] = np.nan
+        else:
+            interval = l
+            a0, a1, a2, a3, a4, a5 = _de_boor5_3(t, l, xv)
+            for jp in range(d):
+                out[p, jp] = _sum5(c, l, jp, a0, a1, a2, a3, a4, a5)
+        p += 1
+
+
+@_jit
+def _eval_low(t, c, k, x, out):
+    """:func:`bspline_eval` for k = 3 or 2, nu = 0, by the written-out recursions."""
+    m = x.shape[0]
+    d = c.shape[1]
+    n = t.shape[0] - k - 1
+    interval = k
+    for p in range(m):
+        xv = x[p]
+        l = _bspline_interval(t, k, n, xv, interval)  # noqa: E741
+        if l < 0:
+            for jp in range(d):
+                out[p, jp] = np.nan
+            continue
+        interval = l
+        if k == 3:
+            b0, b1, b2, b3 = _de_boor3_0(t, l, xv)
+            for jp in range(d):
+                out[p, jp] = (
+                    ((0.0 + c[l - 3, jp] * b0) + c[l - 2, jp] * b1) + c[l - 1, jp] * b2
+                ) + c[l, jp] * b3
+        else:
+            b0, b1, b2 = _de_boor2_0(t, l, xv)
+            for jp in range(d):
+                out[p, jp] = ((0.0 + c[l - 2, jp] * b0) + c[l - 1, jp] * b1) + c[l, jp] * b2
+
+
+@_jit
+def bspline_eval(t, c, k, x, nu, out):
+    """``out[i] = BSpline(t, c, k)(x[i], nu)`` with SciPy's arithmetic; c (n, d), out (m, d).
+
+    :func:`_de_boor` for blocks of 64 points at a time, the points innermost (the same
+    operations on each point, in vector registers where the compiler can).
+    """
+    BL = 64
+    m = x.shape[0]
+    d = c.shape[1]
+    n = t.shape[0] - k - 1
+    if nu > k + 1:
+        out[:] = 0.0
+        return
+    if k == 5 and nu == 0:
+        _eval5_0(t, c, x, out)
+        return
+    if k == 5 and nu == 1:
+        _eval5_1(t, c, x, out)
+        return
+    if k == 5 and nu == 2:
+        _eval5_2(t, c, x, out)
+        return
+    if k == 5 and nu == 3:
+        _eval5_3(t, c, x, out)
+        return
+    if (k == 3 or k == 2) and nu == 0:
+        _eval_low(t, c, k, x, out)
+        return
+    ell = np.empty(BL, np.int64)
+    h = np.empty((k + 1, BL))
+    hh = np.empty((k + 1, BL))
+    tt = np.empty((2 * k + 1, BL))  # tt[i, b] = t[ell[b] + i - k]
+    xs = np.empty(BL)
+    acc = np.empty(BL)
+    interval = k
+    for start in range(0, m, BL):
+        nb = min(BL, m - start)
+        for b in range(nb):
+            xv = x[start + b]
+            found = _bspline_interval(t, k, n, xv, interval)
+            interval = found if found >= 0 else k
+            ell[b] = found
+            xs[b] = xv
+            h[0, b] = 1.0 if nu <= k else 0.0  # nu = k + 1: SciPy's level j = 0 zeroes it
+            for i in range(2 * k + 1):
+                tt[i, b] = t[interval + i - k]
+        for j in range(1, k + 1):
+            for i in range(j):
+                for b in range(nb):
+                    hh[i, b] = h[i, b]
+            for b in range(nb):
+                h[0, b] = 0.0
+            deriv = j > k - nu
+            for q in range(1, j + 1):
+                for b in range(nb):
+                    xb = tt[q + k, b]
+                    xa = tt[q - j + k, b]
+                    same = xb == xa
+                    if deriv:
+                        w = j * hh[q - 1, b] / (xb - xa)
+                        lower = h[q - 1, b] - w
+                    else:
+                        w = hh[q - 1, b] / (xb - xa)
+                        lower = h[q - 1, b] + w * (xb - xs[b])
+                        w = w * (xs[b] - xa)
+                    h[q - 1, b] = h[q - 1, b] if same else lower
+                    h[q, b] = 0.0 if same else w
+        for jp in range(d):
+            for b in range(nb):
+                acc[b] = 0.0
+            for a in range(k + 1):
+                for b in range(nb):
+                    acc[b] += c[ell[b] + a - k, jp] * h[a, b]
+            for b in range(nb):
+                out[start + b, jp] = acc[b] if ell[b] >= 0 else np.nan
+
+
+@_jit(inline="always")
+def _ppoly_interval(x, xv, prev):
+    """SciPy's ``find_interval_ascending`` with extrapolation; -1 for NaN."""
+    nx = x.shape[0]
+    a = x[0]
+    b = x[nx - 1]
+    interval = prev
+    if interval < 0 or interval >= nx:
+        interval = 0
+    if not (a <= xv and xv <= b):
+        if xv < a:
+            interval = 0
+        elif xv > b:
+            interval = nx - 2
+        else:
+            interval = -1
+    elif xv == b:
+        interval = nx - 2
+    else:
+        if xv >= x[interval]:
+            low = interval
+            high = nx - 2
+        else:
+            low = 0
+            high = interval
+        if xv < x[low + 1]:
+            high = low
+        while low < high:
+            mid = (high + low) // 2
+            if xv < x[mid]:
+                high = mid
+            elif xv >= x[mid + 1]:
+                low = mid + 1
+            else:
+                low = mid
+                break
+        interval = low
+    return interval
+
+
+@_jit(inline="always")
+def _ppoly_value(c, brk, xv, interval, jp):
+    """SciPy's ``evaluate_poly1`` (no derivative) at ``xv`` in ``interval``, column ``jp``."""
+    s = xv - brk[interval]
+    kk = c.shape[0]
+    res = 0.0
+    z = 1.0
+    for kp in range(kk):
+        res = res + c[kk - kp - 1, interval, jp] * z
+        if kp < kk - 1:
+            z *= s
+    return res
+
+
+@_jit
+def ppoly_eval(c, brk, x, out):
+    """``out[i] = PPoly(c, brk)(x[i])`` with SciPy's arithmetic; c (k, m, d), out (n, d)."""
+    interval = 0
+    for ip in range(x.shape[0]):
+        xv = x[ip]
+        i = _ppoly_interval(brk, xv, interval)
+        if i < 0:
+            for jp in range(c.shape[2]):
+                out[ip, jp] = np.nan
+            continue
+        interval = i
+        for jp in range(c.shape[2]):
+            out[ip, jp] = _ppoly_value(c, brk, xv, interval, jp)
+
+
+# ---------------------------------------------------------------------- arc length
+@_jit(inline="always")
+def _gl_row(v, w, kind):
+    """One row of NumPy's ``(m, 8) @ w`` as OpenBLAS's ``dgemv_t`` sums it (see module doc).
+
+    ``kind``: 0 a row of a group of four, 1 of the pair after them, 2 the last odd row, 3 the
+    only row (``ddot``).
+    """
+    if kind == 0:
+        a0 = _fma(v[4], w[4], v[0] * w[0])
+        a1 = _fma(v[5], w[5], v[1] * w[1])
+        a2 = _fma(v[6], w[6], v[2] * w[2])
+        a3 = _fma(v[7], w[7], v[3] * w[3])
+        return (a0 + a2) + (a1 + a3)
+    if kind == 1:
+        l0 = ((v[0] * w[0] + v[2] * w[2]) + v[4] * w[4]) + v[6] * w[6]
+        l1 = ((v[1] * w[1] + v[3] * w[3]) + v[5] * w[5]) + v[7] * w[7]
+        return l0 + l1
+    if kind == 2:
+        c0 = v[0] * w[0] + v[4] * w[4]
+        c1 = v[1] * w[1] + v[5] * w[5]
+        c2 = v[2] * w[2] + v[6] * w[6]
+        c3 = v[3] * w[3] + v[7] * w[7]
+        return (c0 + c2) + (c1 + c3)
+    acc = 0.0
+    for j in range(8):
+        acc = _fma(v[j], w[j], acc)
+    return acc
+
+
+@_jit(inline="always")
+def _gl_kind(i, m):
+    """Which ``dgemv_t`` kernel sums row ``i`` of an (m, 8) product (:func:`_gl_row`)."""
+    if m == 1:
+        return 3
+    if i < (m & -4):
+        return 0
+    if (m & 2) and i < (m & -4) + 2:
+        return 1
+    return 2
+
+
+@_jit
+def gl_products(V, w, out):
+    """``out = V @ w`` for V (m, 8), in OpenBLAS's order: the probe of :func:`exact`."""
+    m = V.shape[0]
+    for i in range(m):
+        out[i] = _gl_row(V[i], w, _gl_kind(i, m))
+
+
+@_jit
+def _speed_any(t, c, k, l, u, h, hh):  # noqa: E741
+    """``|B'(u)|`` as NumPy's norm of the derivative spline (t, c, k), u in its interval l."""
+    _de_boor(t, u, k, l, 0, h, hh)
+    d0 = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    for a in range(k + 1):
+        d0 += c[l + a - k, 0] * h[a]
+    for a in range(k + 1):
+        d1 += c[l + a - k, 1] * h[a]
+    for a in range(k + 1):
+        d2 += c[l + a - k, 2] * h[a]
+    return math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+
+
+@_jit(inline="always")
+def _speed2(t, c, l, u):  # noqa: E741
+    """:func:`_speed_any` for the derivative of a cubic (k = 2), its recursion written out.
+
+    The operations of :func:`_de_boor` in the same order, in registers: six times faster
+    than the loops (and inlined: a call that passes arrays costs reference counting).
+    """
+    h1 = 0.0
+    xb = t[l + 1]
+    xa = t[l]
+    if xb == xa:
+        h0 = 0.0
+    else:
+        w = 1.0 / (xb - xa)
+        h0 = 0.0 + w * (xb - u)
+        h1 = w * (u - xa)
+    g0 = h0
+    g1 = h1
+    xa = t[l - 1]
+    if xb == xa:
+        h0 = 0.0
+        h1 = 0.0
+    else:
+        w = g0 / (xb - xa)
+        h0 = 0.0 + w * (xb - u)
+        h1 = w * (u - xa)
+    xb = t[l + 2]
+    xa = t[l]
+    if xb == xa:
+        h2 = 0.0
+    else:
+        w = g1 / (xb - xa)
+        h1 += w * (xb - u)
+        h2 = w * (u - xa)
+    d0 = ((0.0 + c[l - 2, 0] * h0) + c[l - 1, 0] * h1) + c[l, 0] * h2
+    d1 = ((0.0 + c[l - 2, 1] * h0) + c[l - 1, 1] * h1) + c[l, 1] * h2
+    d2 = ((0.0 + c[l - 2, 2] * h0) + c[l - 1, 2] * h1) + c[l, 2] * h2
+    return math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+
+
+@_jit(inline="always")
+def _speed2_from(t0, t1, tm1, t2, w1, same1, same2, same3, c00, c01, c02, c10, c11, c12, c20,
+                 c21, c22, u):  # fmt: skip
+    """:func:`_speed2` with the interval's knots, coefficients and first weight given.
+
+    ``w1 = 1.0 / (t1 - t0)``: the same operations on the same numbers.
+    """
+    h0 = 0.0 if same1 else 0.0 + w1 * (t1 - u)
+    h1 = 0.0 if same1 else w1 * (u - t0)
+    w = h0 / (t1 - tm1)
+    g0 = 0.0 if same2 else 0.0 + w * (t1 - u)
+    g1 = 0.0 if same2 else w * (u - tm1)
+    w = h1 / (t2 - t0)
+    g2 = 0.0 if same3 else w * (u - t0)
+    g1 = g1 if same3 else g1 + w * (t2 - u)
+    d0 = ((0.0 + c00 * g0) + c10 * g1) + c20 * g2
+    d1 = ((0.0 + c01 * g0) + c11 * g1) + c21 * g2
+    d2 = ((0.0 + c02 * g0) + c12 * g1) + c22 * g2
+    return math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+
+
+@_jit
+def s_of_u(u, u_max, u_grid, s_grid, t, c, k, X, W, out):
+    """:meth:`CartesianPath.s_of_u` at u (m,) into out; (t, c, k) the derivative spline."""
+    m = u.shape[0]
+    n = t.shape[0] - k - 1
+    g = u_grid.shape[0]
+    h = np.empty(k + 1)
+    hh = np.empty(k + 1)
+    v = np.empty(9)
+    interval = k
+    for p in range(m):
+        up = u[p]
+        up = 0.0 if up < 0.0 else up  # np.clip(u, 0, u_max)
+        up = u_max if up > u_max else up
+        i = np.searchsorted(u_grid, up, side="right") - 1
+        i = 0 if i < 0 else (g - 2 if i > g - 2 else i)
+        a = u_grid[i]
+        half = 0.5 * (up - a)
+        mid = 0.5 * (up + a)
+        # (the loops are written here, not in a helper: an inlined helper that takes arrays
+        # and branches costs reference counting on every call)
+        first = _bspline_interval(t, k, n, mid + half * X[0], interval)
+        last = _bspline_interval(t, k, n, mid + half * X[7], first)
+        if k == 2 and first >= 0 and first == last:
+            # all nodes in one knot interval: its knots, coefficients and first-level weight
+            # read and computed once (the same numbers)
+            l = first  # noqa: E741
+            tm1, t0, t1, t2 = t[l - 1], t[l], t[l + 1], t[l + 2]
+            w1 = 1.0 / (t1 - t0)
+            s1, s2, s3 = t1 == t0, t1 == tm1, t2 == t0
+            c00, c01, c02 = c[l - 2, 0], c[l - 2, 1], c[l - 2, 2]
+            c10, c11, c12 = c[l - 1, 0], c[l - 1, 1], c[l - 1, 2]
+            c20, c21, c22 = c[l, 0], c[l, 1], c[l, 2]
+            for j in range(8):
+                v[j] = _speed2_from(
+                    t0, t1, tm1, t2, w1, s1, s2, s3, c00, c01, c02, c10, c11, c12, c20, c21,
+                    c22, mid + half * X[j],
+                )  # fmt: skip
+            interval = last
+        else:
+            for j in range(8):
+                x = mid + half * X[j]
+                interval = _bspline_interval(t, k, n, x, interval)
+                if interval < 0:
+                    v[j] = np.nan
+                    interval = k
+                elif k == 2:
+                    v[j] = _speed2(t, c, interval, x)
+                else:
+                    v[j] = _speed_any(t, c, k, interval, x, h, hh)
+        out[p] = s_grid[i] + half * _gl_row(v, W, _gl_kind(p, m))
+
+
+@_jit
+def u_of_s(s, length, s_grid, u_grid, gc, gx, t, c, k, X, W, out):
+    """:meth:`CartesianPath.u_of_s` at s (m,) into out.
+
+    ``gc``, ``gx``: the first guess's PPoly (coefficients (4, j, 1), breakpoints); (t, c, k):
+    the derivative spline. The same Newton steps as the NumPy code, for every sample until
+    the largest error of all is below 1e-12 (at most 6).
+    """
+    m = s.shape[0]
+    n = t.shape[0] - k - 1
+    g = s_grid.shape[0]
+    h = np.empty(k + 1)
+    hh = np.empty(k + 1)
+    v = np.empty(9)
+    sc = np.empty(m)
+    s0 = np.empty(m)
+    u0 = np.empty(m)
+    u1 = np.empty(m)
+    interval = 0
+    for p in range(m):
+        sp = s[p]
+        sp = 0.0 if sp < 0.0 else sp
+        sp = length if sp > length else sp
+        sc[p] = sp
+        i = np.searchsorted(s_grid, sp, side="right") - 1
+        i = 0 if i < 0 else (g - 2 if i > g - 2 else i)
+        s0[p] = s_grid[i]
+        u0[p] = u_grid[i]
+        u1[p] = u_grid[i + 1]
+        j = _ppoly_interval(gx, sp, interval)
+        if j < 0:
+            guess = np.nan
+        else:
+            interval = j
+            guess = _ppoly_value(gc, gx, sp, interval, 0)
+        # np.clip(guess, u0, u1)
+        guess = u0[p] if not (guess >= u0[p]) and guess == guess else guess
+        out[p] = u1[p] if guess > u1[p] else guess
+    interval = k
+    for _ in range(6):
+        worst = 0.0
+        nan = False
+        for p in range(m):
+            up = out[p]
+            a = u0[p]
+            half = 0.5 * (up - a)
+            mid = 0.5 * (up + a)
+            # the Gauss nodes, then u itself (as in s_of_u, written out here)
+            first = _bspline_interval(t, k, n, mid + half * X[0], interval)
+            last = _bspline_interval(t, k, n, up, first)
+            if k == 2 and first >= 0 and first == last:
+                l = first  # noqa: E741
+                tm1, t0, t1, t2 = t[l - 1], t[l], t[l + 1], t[l + 2]
+                w1 = 1.0 / (t1 - t0)
+                s1, s2, s3 = t1 == t0, t1 == tm1, t2 == t0
+                c00, c01, c02 = c[l - 2, 0], c[l - 2, 1], c[l - 2, 2]
+                c10, c11, c12 = c[l - 1, 0], c[l - 1, 1], c[l - 1, 2]
+                c20, c21, c22 = c[l, 0], c[l, 1], c[l, 2]
+                for j in range(8):
+                    v[j] = _speed2_from(
+                        t0, t1, tm1, t2, w1, s1, s2, s3, c00, c01, c02, c10, c11, c12, c20,
+                        c21, c22, mid + half * X[j],
+                    )  # fmt: skip
+                speed = _speed2_from(
+                    t0, t1, tm1, t2, w1, s1, s2, s3, c00, c01, c02, c10, c11, c12, c20, c21,
+                    c22, up,
+                )  # fmt: skip
+                interval = last
+            else:
+                for j in range(9):
+                    x = mid + half * X[j] if j < 8 else up
+                    interval = _bspline_interval(t, k, n, x, interval)
+                    if interval < 0:
+                        v[j] = np.nan
+                        interval = k
+                    elif k == 2:
+                        v[j] = _speed2(t, c, interval, x)
+                    else:
+                        v[j] = _speed_any(t, c, k, interval, x, h, hh)
+                speed = v[8]
+            err = s0[p] + half * _gl_row(v, W, _gl_kind(p, m)) - sc[p]
+            speed = speed if (speed >= 1e-12 or speed != speed) else 1e-12
+            nxt = up - err / speed
+            nxt = a if (nxt < a) else nxt
+            out[p] = u1[p] if nxt > u1[p] else nxt
+            e = abs(err)
+            if e != e:
+                nan = True
+            elif e > worst:
+                worst = e
+        if not nan and worst < 1e-12:
+            break
+
+
+# ---------------------------------------------------------------------- the load-time check
+def exact() -> bool:
+    """Whether the kernels give NumPy's and SciPy's bits here (the BLAS and SciPy in use).
+
+    Checks NumPy's norm of 3-vectors, the Gauss-Legendre products against NumPy's ``@`` for
+    every row kind, and the spline evaluations (the loops and the written-out recursions)
+    against SciPy's on random splines.
+    """
+    from scipy.interpolate import CubicSpline, make_interp_spline
+
+    rng = np.random.default_rng(20240611)
+    V = rng.standard_normal((257, 3))
+    if not np.array_equal(
+        np.linalg.norm(V, axis=-1), np.sqrt((V[:, 0] ** 2 + V[:, 1] ** 2) + V[:, 2] ** 2)
+    ):
+        return False
+    _, w = np.polynomial.legendre.leggauss(8)
+    for m in (1, 2, 3, 5, 6, 7, 64, 67):
+        V = rng.uniform(0.1, 3.0, (m, 8))
+        got = np.empty(m)
+        gl_products(V, w, got)
+        if not np.array_equal(got, V @ w):
+            return False
+    x = np.cumsum(rng.uniform(0.05, 1.0, 12))
+    y = rng.standard_normal((12, 3))
+    xs = np.concatenate([rng.uniform(x[0] - 0.1, x[-1] + 0.1, 200), x])
+    for k in (1, 2, 3, 5):
+        spl = make_interp_spline(x, y, k=k)
+        for nu in range(min(k, 3) + 1):
+            got = np.empty((len(xs), 3))
+            bspline_eval(spl.t, np.ascontiguousarray(spl.c), spl.k, xs, nu, got)
+            if not np.array_equal(got, spl(xs, nu)):
+                return False
+    cs = CubicSpline(x, y[:, 0])
+    got = np.empty((len(xs), 1))
+    ppoly_eval(np.ascontiguousarray(cs.c).reshape(4, -1, 1), cs.x, xs, got)
+    return bool(np.array_equal(got[:, 0], cs(xs)))
+
+
+# ---------------------------------------------------------------------- stage 2: speed limits
+@_jit
+def speed_limits(s, q, dq, ddq, d3q, a, v_lim, jerk, speed, speed2, sample_time, top,
+                 qdd_c, t_min, v_eq4, v_accel, v_cap, x_jerk):  # fmt: skip
+    """The arrays of :func:`sprayplan.planning.planner.speed_limits` from the joint spline's derivatives.
+
+    Inputs: s (m,) and q (m, n), the samples; dq, ddq, d3q (m, n), the derivatives of q(s); a
+    and v_lim (n,), the acceleration and velocity levels (limits times margin); jerk (n,), the
+    jerk level, or empty for no jerk cap; speed and speed2, ``v_c`` and ``v_c**2``;
+    sample_time, ``T``; top, the cap ``v_c (1 - 1e-6)``. Outputs: qdd_c and t_min (m, n)
+    (Eqs. 2, 3); v_eq4, v_accel and v_cap (m,), v_cap without the jerk cap; x_jerk (m,),
+    ``min_i jerk_i / |d3q_i|``, whose cube root the caller takes with NumPy's ``cbrt`` (not
+    written without a jerk level).
+    """
+    m, n = q.shape
+    vt = speed * sample_time
+    has_jerk = jerk.shape[0] == n
+    # per sample: the worst minimum time, the lowest curvature and velocity bounds over the
+    # joints (np.max / np.min, NaN-propagating), a joint at a time (loops over the samples)
+    worst = np.empty(m)
+    curv = np.empty(m)
+    vel = np.empty(m)
+    for j in range(n):
+        aj = a[j]
+        vj = v_lim[j]
+        jj = jerk[j] if has_jerk else 1.0
+        for k in range(m):
+            if m >= 3:
+                kk = 1 if k == 0 else (m - 2 if k == m - 1 else k)
+                h0 = s[kk] - s[kk - 1]
+                h1 = s[kk + 1] - s[kk]
+                d2 = (
+                    2.0
+                    * ((q[kk + 1, j] - q[kk, j]) / h1 - (q[kk, j] - q[kk - 1, j]) / h0)
+                    / (h0 + h1)
+                )
+                qc = d2 * speed2
+            else:
+                qc = 0.0
+            qdd_c[k, j] = qc
+            tm = sample_time * math.sqrt(abs(qc) / aj)
+            t_min[k, j] = tm
+            x = aj / abs(ddq[k, j])
+            r = vj / abs(dq[k, j])
+            if j == 0:
+                worst[k] = tm
+                curv[k] = x
+                vel[k] = r
+            else:
+                w = worst[k]
+                worst[k] = w if (w >= tm or w != w) else tm
+                cv = curv[k]
+                curv[k] = cv if (cv <= x or cv != cv) else x
+                vv = vel[k]
+                vel[k] = vv if (vv <= r or vv != vv) else r
+            if has_jerk:
+                rj = jj / abs(d3q[k, j])
+                xv = x_jerk[k]
+                x_jerk[k] = rj if (j == 0 or not (xv <= rj or xv != xv)) else xv
+    for k in range(m):
+        wk = worst[k] if n > 0 else 0.0
+        den = sample_time if (sample_time >= wk or sample_time != sample_time) else wk
+        eq4 = vt / den
+        v_eq4[k] = eq4
+        cv = math.sqrt(curv[k]) if n > 0 else np.inf
+        va = eq4 if (eq4 <= cv or eq4 != eq4) else cv
+        v_accel[k] = va
+        vv = vel[k] if n > 0 else np.inf
+        cap = va if (va <= vv or va != va) else vv
+        v_cap[k] = cap if (cap <= top or cap != cap) else top
+
+
+# ---------------------------------------------------------------------- stages 3-4: passes
+@_jit(inline="always")
+def _np_min(a, b):
+    """``np.minimum(a, b)``: a when a <= b or a is NaN."""
+    return a if (a <= b or a != a) else b
+
+
+@_jit(inline="always")
+def _np_max(a, b):
+    """``np.maximum(a, b)``: a when a >= b or a is NaN."""
+    return a if (a >= b or a != a) else b
+
+
+@_jit(inline="always")
+def _fwd_bound(dq, ddq, acc, k, x, tiny):
+    """``min_i (A_i - B_i x)`` at sample k of :func:`sprayplan.planning.lookahead.forward_pass`.
+
+    As Python's ``min`` of the list there: the first of equal values.
+    """
+    best = np.inf
+    for j in range(dq.shape[1]):
+        mag = abs(dq[k, j])
+        if mag > tiny:
+            val = acc[k, j] / mag - (ddq[k, j] / dq[k, j]) * x
+        else:
+            val = np.inf - 0.0 * x
+        if j == 0 or val < best:
+            best = val
+    return best
+
+
+@_jit(inline="always")
+def _bwd_bound(dq, ddq, acc, h2, k, x, tiny):
+    """``min_i (A_i + B_i x)`` at sample k of :func:`sprayplan.planning.lookahead.backward_pass`."""
+    best = np.inf
+    for j in range(dq.shape[1]):
+        c = ddq[k, j] - dq[k, j] / h2
+        mag = abs(c)
+        if mag > tiny:
+            sgn = 1.0 if c > 0 else -1.0
+            val = acc[k, j] / mag + ((-sgn * dq[k, j]) / (h2 * mag)) * x
+        else:
+            val = np.inf + 0.0 * x
+        if j == 0 or val < best:
+            best = val
+    return best
+
+
+@_jit
+def forward_pass(s, cap, dq, ddq, acc, x_start, tiny, x):
+    """:func:`sprayplan.planning.lookahead.forward_pass` into x (m,); acc (m, n)."""
+    m = s.shape[0]
+    for k in range(m):
+        x[k] = cap[k]
+    x[0] = cap[0] if cap[0] < x_start else x_start
+    starts = np.empty(m, np.int64)
+    ns = 0
+    for k in range(m - 1):
+        reach = cap[k] + (2.0 * (s[k + 1] - s[k])) * _fwd_bound(dq, ddq, acc, k, cap[k], tiny)
+        if not (reach >= cap[k + 1]):
+            starts[ns] = k
+            ns += 1
+    i = 0
+    if x[0] < cap[0]:
+        k = 0
+    else:
+        k = starts[0] if ns > 0 else m - 1
+    while k < m - 1:
+        xk = x[k]
+        while k < m - 1:
+            nxt = xk + (2.0 * (s[k + 1] - s[k])) * _fwd_bound(dq, ddq, acc, k, xk, tiny)
+            k += 1
+            if nxt >= cap[k]:
+                break
+            xk = nxt if nxt > 0.0 else 0.0
+            x[k] = xk
+        while i < ns and starts[i] < k:  # np.searchsorted(starts, k)
+            i += 1
+        k = starts[i] if i < ns else m - 1
+
+
+@_jit
+def backward_pass(s, x, dq, ddq, acc, x_end, tiny, out):
+    """:func:`sprayplan.planning.lookahead.backward_pass` of x into out (m,); acc (m, n)."""
+    m = s.shape[0]
+    for k in range(m):
+        out[k] = x[k]
+    out[m - 1] = x[m - 1] if x[m - 1] < x_end else x_end
+    ends = np.empty(m, np.int64)
+    ne = 0
+    for k in range(m - 1):
+        h2 = 2.0 * (s[k + 1] - s[k])
+        if not (_bwd_bound(dq, ddq, acc, h2, k, x[k + 1], tiny) >= x[k]):
+            ends[ne] = k
+            ne += 1
+    i = ne
+    if out[m - 1] < x[m - 1]:
+        k = m - 2
+    else:
+        k = ends[ne - 1] if ne > 0 else -1
+    while k >= 0:
+        xk1 = out[k + 1]
+        while k >= 0:
+            h2 = 2.0 * (s[k + 1] - s[k])
+            hi = _bwd_bound(dq, ddq, acc, h2, k, xk1, tiny)
+            if hi >= x[k]:
+                break
+            xk1 = hi if hi > 0.0 else 0.0
+            out[k] = xk1
+            k -= 1
+        while i > 0 and ends[i - 1] >= k:  # np.searchsorted(ends, k) - 1
+            i -= 1
+        k = ends[i - 1] if i > 0 else -1
+
+
+# ---------------------------------------------------------------------- stage 5: time law
+@_jit(inline="always")
+def _causal(y, w, before, after, slope_before, slope_after, out):
+    """:func:`sprayplan.planning.filters.causal_moving_average` of y (m,) into out (m + w - 1,)."""
+    m = y.shape[0]
+    total = m + 2 * (w - 1)
+    c = np.empty(total + 1)
+    c[0] = 0.0
+    for p in range(total):
+        if p < w - 1:
+            val = before - slope_before * (w - 1 - p)
+        elif p < w - 1 + m:
+            val = y[p - (w - 1)]
+        else:
+            val = after + slope_after * (p - (w - 1 + m) + 1)
+        c[p + 1] = c[p] + val
+    for p in range(m + w - 1):
+        out[p] = (c[p + w] - c[p]) / w
+
+
+@_jit
+def sample_times(s, v, t):
+    """:func:`sprayplan.planning.timing.sample_times` into t (m,)."""
+    t[0] = 0.0
+    for k in range(s.shape[0] - 1):
+        vbar = _np_max(0.5 * (v[k + 1] + v[k]), 1e-9)
+        t[k + 1] = t[k] + (s[k + 1] - s[k]) / vbar
+
+
+@_jit
+def time_law(s, v, t, dt, window, v_start, v_end, s_slope_start, s_slope_end, s_f, v_f):
+    """Resampling at ``dt`` and the causal moving average of ``s(t)`` and ``v(t)``.
+
+    :func:`sprayplan.planning.timing.resample` of (t, s, v), then
+    :func:`sprayplan.planning.filters.causal_moving_average` of both (:func:`sprayplan.planning.planner.
+    time_profile` before its end cuts).
+
+    Outputs s_f, v_f (n_out + window - 1,), n_out the number of output samples
+    (:func:`sprayplan.planning.timing.output_samples`).
+    """
+    m = s.shape[0]
+    n_out = s_f.shape[0] - window + 1
+    s_out = np.empty(n_out)
+    v_out = np.empty(n_out)
+    t_end = t[m - 1]
+    r = 0  # np.searchsorted(t, tp, side="right") for increasing tp
+    for p in range(n_out):
+        tp = p * dt
+        while r < m and t[r] <= tp:
+            r += 1
+        k = r - 1
+        k = 0 if k < 0 else (m - 2 if k > m - 2 else k)
+        tau = _np_max(tp - t[k], 0.0)
+        step = t[k + 1] - t[k]
+        slope = (v[k + 1] - v[k]) / step
+        mt = _np_min(tau, step)
+        if tp >= t_end:
+            v_out[p] = v[m - 1]
+            s_out[p] = s[m - 1]
+        else:
+            v_out[p] = v[k] + slope * mt
+            sv = (s[k] + v[k] * mt) + (0.5 * slope) * (mt * mt)
+            s_out[p] = _np_min(sv, s[m - 1])
+    _causal(s_out, window, s[0], s[m - 1], s_slope_start, s_slope_end, s_f)
+    _causal(v_out, window, v_start, v_end, 0.0, 0.0, v_f)
+
+
+# ---------------------------------------------------------------------- stage 6: the check
+@_jit
+def finite_differences(q, dt, two_dt, dt2, dt3, qd, qdd, qddd):
+    """:func:`sprayplan.planning.trajectory.finite_differences` of q (M, n), M >= 4, into qd, qdd, qddd.
+
+    ``two_dt``, ``dt2``, ``dt3``: ``2.0 * dt``, ``dt**2`` and ``dt**3`` as Python computes them.
+    The rows in flat loops (vectorised), the end rows after.
+    """
+    M, n = q.shape
+    N = M * n
+    qf = q.reshape(N)
+    df = qd.reshape(N)
+    ddf = qdd.reshape(N)
+    dddf = qddd.reshape(N)
+    for i in range(n, N - n):
+        df[i] = (qf[i + n] - qf[i - n]) / two_dt
+    for i in range(n, N - n):
+        ddf[i] = ((qf[i + n] - 2.0 * qf[i]) + qf[i - n]) / dt2
+    for i in range(2 * n, N - n):
+        dddf[i] = (((qf[i + n] - 3.0 * qf[i]) + 3.0 * qf[i - n]) - qf[i - 2 * n]) / dt3
+    for j in range(n):
+        qd[0, j] = (q[1, j] - q[0, j]) / dt
+        qd[M - 1, j] = (q[M - 1, j] - q[M - 2, j]) / dt
+        qdd[0, j] = qdd[1, j]
+        qdd[M - 1, j] = qdd[M - 2, j]
+        qddd[0, j] = qddd[2, j]
+        qddd[1, j] = qddd[2, j]
+        qddd[M - 1, j] = qddd[M - 2, j]
+
+
+@_jit(inline="always")
+def _nan_max(a, b):
+    """``np.max`` of two: NaN if either is."""
+    return a if (a >= b or a != a) else b
+
+
+@_jit
+def required_factor(q, v, dt, two_dt, dt2, dt3, a_lim, v_lim, j_lim, speed, factor, r_jerk):
+    """The factors of :func:`sprayplan.planning.planner._required_scale` into factor (M,).
+
+    q (M, n), M >= 4. Without the jerk term: the worst jerk ratio per sample goes to r_jerk
+    (M,) when ``j_lim`` has n entries (the caller applies NumPy's power to it).
+
+    A ratio acts only where it exceeds 1, and then by its exact value: each joint's finite
+    difference is first compared with 0.999 times its limit (times the period's power), and
+    only one above that is divided out, with the operations of
+    :func:`sprayplan.planning.trajectory.finite_differences`; one below cannot reach 1 after rounding
+    and counts as 0. The factors have the NumPy code's bits; the per-sample jerk ratios
+    below 1 do not (the caller compares them with 1 only).
+    """
+    M, n = q.shape
+    jerk = j_lim.shape[0] == n
+    for k in range(M):
+        r_acc = 0.0
+        r_vel = 0.0
+        r_j = 0.0
+        ka = 1 if k < 1 else (M - 2 if k > M - 2 else k)  # qdd's row (ends: the neighbour's)
+        kj = 2 if k < 2 else (M - 2 if k > M - 2 else k)  # qddd's row
+        kf = k if k < M - 1 else M - 2  # the forward difference's row
+        for j in range(n):
+            num = (q[ka + 1, j] - 2.0 * q[ka, j]) + q[ka - 1, j]
+            if not (abs(num) <= 0.999 * (a_lim[j] * dt2)):
+                r_acc = _nan_max(r_acc, abs(num / dt2) / a_lim[j])
+            step = q[kf + 1, j] - q[kf, j]
+            if k == 0 or k == M - 1:
+                central = step
+                width = dt
+            else:
+                central = q[k + 1, j] - q[k - 1, j]
+                width = two_dt
+            if not (abs(central) <= 0.999 * (v_lim[j] * width)) or not (
+                abs(step) <= 0.999 * (v_lim[j] * dt)
+            ):
+                rv = _np_max(abs(central / width), abs(step) / dt) / v_lim[j]
+                r_vel = _nan_max(r_vel, rv)
+            if jerk:
+                num = ((q[kj + 1, j] - 3.0 * q[kj, j]) + 3.0 * q[kj - 1, j]) - q[kj - 2, j]
+                if not (abs(num) <= 0.999 * (j_lim[j] * dt3)):
+                    r_j = _nan_max(r_j, abs(num / dt3) / j_lim[j])
+        f = 1.0
+        if r_acc > 1.0:
+            f = _np_min(f, 1.0 / r_acc)
+        if r_vel > 1.0:
+            f = _np_min(f, 1.0 / (r_vel * r_vel))
+        sp = v[k] / speed
+        if sp > 1.0:
+            f = _np_min(f, 1.0 / (sp * sp))
+        factor[k] = f
+        if jerk:
+            r_jerk[k] = r_j
+
+
+@_jit
+def space_filter(v, half_width, out):
+    """:func:`sprayplan.planning.planner.space_filter`: ``sqrt(max(centred average of v^2, 0))``."""
+    m = v.shape[0]
+    h = half_width
+    if h <= 0 or m < 3:
+        for k in range(m):
+            out[k] = math.sqrt(_np_max(v[k] * v[k], 0.0))
+        return
+    c = np.empty(m + 1)
+    c[0] = 0.0
+    for k in range(m):
+        c[k + 1] = c[k] + v[k] * v[k]
+    for k in range(m):
+        w = min(min(k, m - 1 - k), h)
+        out[k] = math.sqrt(_np_max((c[k + w + 1] - c[k - w]) / (2 * w + 1), 0.0))
+
+
+@_jit
+def _ratio_scan(kind, q, d, dt, limit, lower, upper, best, offset):
+    """One ratio of :func:`check` over its rows.
+
+    Column maxima into best (n,) (NaN-propagating, as ``ratio.max(axis=0)``); returns NumPy's
+    flat ``argmax`` (the first NaN, else the first maximum), counting rows from ``offset``,
+    or -1 without rows.
+
+    kind 0: ``(|q[k+1] - q[k]| / dt) / limit`` (M - 1 rows); 1: ``|d| / limit``; 2: the
+    position ratio of :func:`sprayplan.planning.trajectory.position_ratio`.
+    """
+    M, n = q.shape
+    rows = M - 1 if kind == 0 else M
+    arg = -1
+    top = -np.inf
+    nan = False
+    half = np.empty(n)
+    mid = np.empty(n)
+    scaled = np.zeros(n, np.bool_)
+    if kind == 2:
+        for j in range(n):
+            lo, hi = lower[j], upper[j]
+            bounded = np.isfinite(lo) and np.isfinite(hi)
+            lo = lo if bounded else -1.0
+            hi = hi if bounded else 1.0
+            scaled[j] = bounded and hi > lo
+            half[j] = 0.5 * (hi - lo) if scaled[j] else 1.0
+            mid[j] = 0.5 * (lo + hi)
+    for k in range(rows):
+        for j in range(n):
+            if kind == 0:
+                r = (abs(q[k + 1, j] - q[k, j]) / dt) / limit[j]
+            elif kind == 1:
+                r = abs(d[k, j]) / limit[j]
+            else:
+                qv = q[k, j]
+                if scaled[j]:
+                    r = abs(qv - mid[j]) / half[j]
+                elif qv >= lower[j] and qv <= upper[j]:
+                    r = 0.0
+                else:
+                    r = np.inf
+                r = r / 1.0
+            b = best[j]
+            if b == b and (r != r or r > b):
+                best[j] = r
+            if not nan:
+                if r != r:
+                    nan = True
+                    arg = (k + offset) * n + j
+                elif arg < 0 or r > top:
+                    arg = (k + offset) * n + j
+                    top = r
+    return arg
+
+
+@_jit
+def check(q, qd, qdd, qddd, dt, v_lim, a_lim, j_lim, lower, upper, pos, vel, acc, jerk, posr,
+          args):  # fmt: skip
+    """The ratios of :meth:`sprayplan.planning.trajectory.Trajectory.check` (the TCP speed excepted).
+
+    Outputs (n,) per-joint maxima of the ratios (velocity over the forward then the central
+    differences, acceleration, jerk when ``j_lim`` has n entries, position when ``pos``) and
+    ``args`` (4,): per ratio, NumPy's flat ``argmax`` over the stacked (rows, n) ratios.
+    """
+    M, n = q.shape
+    for j in range(n):
+        vel[j] = -np.inf
+        acc[j] = -np.inf
+        jerk[j] = -np.inf
+        posr[j] = -np.inf
+    args[:] = -1
+    a0 = _ratio_scan(0, q, qd, dt, v_lim, lower, upper, vel, 0)
+    a1 = _ratio_scan(1, q, qd, dt, v_lim, lower, upper, vel, M - 1)
+    # the stacked matrix: the first NaN, else the first maximum, over both parts
+    top0 = (
+        -np.inf
+        if a0 < 0
+        else (abs(q[a0 // n + 1, a0 % n] - q[a0 // n, a0 % n]) / dt) / v_lim[a0 % n]
+    )
+    top1 = -np.inf if a1 < 0 else abs(qd[a1 // n - (M - 1), a1 % n]) / v_lim[a1 % n]
+    if a0 >= 0 and (top0 != top0 or not (top1 > top0) and not (top1 != top1)):
+        args[0] = a0
+    else:
+        args[0] = a1
+    args[1] = _ratio_scan(1, q, qdd, dt, a_lim, lower, upper, acc, 0)
+    if j_lim.shape[0] == n:
+        args[2] = _ratio_scan(1, q, qddd, dt, j_lim, lower, upper, jerk, 0)
+    if pos:
+        args[3] = _ratio_scan(2, q, q, dt, v_lim, lower, upper, posr, 0)
+
+
+# ---------------------------------------------------------------------- the passes of a plan
+@_jit
+def pass_bounds(s, dq, ddq, a_plan, tiny, Af, Bf, Ab, Bb, mf, mb):
+    """The affine bounds of both passes at full acceleration, once for a plan's rounds.
+
+    Forward (:func:`sprayplan.planning.lookahead._affine_bounds_forward`): ``Af = a / |q'|``,
+    ``Bf = q'' / q'`` (inf and 0 where |q'| <= tiny); backward
+    (:func:`sprayplan.planning.lookahead.backward_pass`), with ``c = q'' - q' / (2 ds)``:
+    ``Ab = a / |c|``, ``Bb = -sign(c) q' / (2 ds |c|)``. ``mf``, ``mb``: ``|q'|`` and ``|c|``
+    (for the rounds whose acceleration is scaled). All (m, n); the backward ones row m - 1
+    unused.
+    """
+    m, n = dq.shape
+    for k in range(m):
+        h2 = 2.0 * (s[k + 1] - s[k]) if k < m - 1 else 1.0
+        for j in range(n):
+            mag = abs(dq[k, j])
+            mf[k, j] = mag
+            if mag > tiny:
+                Af[k, j] = a_plan[j] / mag
+                Bf[k, j] = ddq[k, j] / dq[k, j]
+            else:
+                Af[k, j] = np.inf
+                Bf[k, j] = 0.0
+            c = ddq[k, j] - dq[k, j] / h2
+            mag = abs(c)
+            mb[k, j] = mag
+            if mag > tiny:
+                sgn = 1.0 if c > 0 else -1.0
+                Ab[k, j] = a_plan[j] / mag
+                Bb[k, j] = (-sgn * dq[k, j]) / (h2 * mag)
+            else:
+                Ab[k, j] = np.inf
+                Bb[k, j] = 0.0
+
+
+@_jit(inline="always")
+def _bound(A, B, M, a_plan, scale, k, x, tiny, sign):
+    """``min_i (A_i + sign B_i x)`` at sample k, with A at ``a_plan * scale[k]``.
+
+    As Python's ``min`` over the joints (the first of equal values).
+    """
+    best = np.inf
+    f = scale[k]
+    for j in range(A.shape[1]):
+        if f == 1.0 or not (M[k, j] > tiny):
+            a = A[k, j]
+        else:
+            a = (a_plan[j] * f) / M[k, j]
+        val = a - B[k, j] * x if sign < 0 else a + B[k, j] * x
+        if j == 0 or val < best:
+            best = val
+    return best
+
+
+@_jit
+def plan_passes(s, v_cap, scale, v_accel, Af, Bf, Ab, Bb, mf, mb, a_plan, x_start, x_end,
+                tiny, v_pass):  # fmt: skip
+    """Stage 3 of :func:`sprayplan.planning.planner.plan_joint_path` in one call.
+
+    ``v_eff = min(v_cap, sqrt(scale) v_accel)``, the forward and backward passes (exact, on
+    ``v_eff^2``, with the acceleration ``a_plan * scale[:, None]``; the bounds of
+    :func:`pass_bounds`), and the speed into v_pass (m,).
+    """
+    m = s.shape[0]
+    cap = np.empty(m)
+    x = np.empty(m)
+    for k in range(m):
+        ve = _np_min(v_cap[k], math.sqrt(scale[k]) * v_accel[k])
+        cap[k] = ve * ve
+        x[k] = cap[k]
+    x[0] = cap[0] if cap[0] < x_start else x_start
+    idx = np.empty(m, np.int64)
+    ns = 0
+    for k in range(m - 1):
+        reach = cap[k] + (2.0 * (s[k + 1] - s[k])) * _bound(
+            Af, Bf, mf, a_plan, scale, k, cap[k], tiny, -1
+        )
+        if not (reach >= cap[k + 1]):
+            idx[ns] = k
+            ns += 1
+    i = 0
+    k = 0 if x[0] < cap[0] else (idx[0] if ns > 0 else m - 1)
+    while k < m - 1:
+        xk = x[k]
+        while k < m - 1:
+            nxt = xk + (2.0 * (s[k + 1] - s[k])) * _bound(
+                Af, Bf, mf, a_plan, scale, k, xk, tiny, -1
+            )
+            k += 1
+            if nxt >= cap[k]:
+                break
+            xk = nxt if nxt > 0.0 else 0.0
+            x[k] = xk
+        while i < ns and idx[i] < k:
+            i += 1
+        k = idx[i] if i < ns else m - 1
+    # backward: x is the profile it reads, v_pass holds its output (as v^2) until the end
+    for k in range(m):
+        v_pass[k] = x[k]
+    v_pass[m - 1] = x[m - 1] if x[m - 1] < x_end else x_end
+    ne = 0
+    for k in range(m - 1):
+        if not (_bound(Ab, Bb, mb, a_plan, scale, k, x[k + 1], tiny, 1) >= x[k]):
+            idx[ne] = k
+            ne += 1
+    i = ne
+    k = m - 2 if v_pass[m - 1] < x[m - 1] else (idx[ne - 1] if ne > 0 else -1)
+    while k >= 0:
+        xk1 = v_pass[k + 1]
+        while k >= 0:
+            hi = _bound(Ab, Bb, mb, a_plan, scale, k, xk1, tiny, 1)
+            if hi >= x[k]:
+                break
+            xk1 = hi if hi > 0.0 else 0.0
+            v_pass[k] = xk1
+            k -= 1
+        while i > 0 and idx[i - 1] >= k:
+            i -= 1
+        k = idx[i - 1] if i > 0 else -1
+    for k in range(m):
+        v_pass[k] = math.sqrt(v_pass[k])
+
+
+@_jit
+def tcp_speed_scale(fk, dt_speed, out):
+    """:func:`sprayplan.planning.planner._tcp_speed_scale`: fk (M, 3), ``dt_speed = dt * speed``."""
+    M = fk.shape[0]
+    prev = 0.0
+    for k in range(M):
+        if k < M - 1:
+            d0 = fk[k + 1, 0] - fk[k, 0]
+            d1 = fk[k + 1, 1] - fk[k, 1]
+            d2 = fk[k + 1, 2] - fk[k, 2]
+            cur = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2) / dt_speed
+        else:
+            cur = 0.0
+        sp = _np_max(cur, prev)
+        prev = cur
+        out[k] = 1.0 / (_np_max(sp, 1.0) * _np_max(sp, 1.0)) if sp > 1.0 else 1.0
+
+
+@_jit
+def space_filter_capped(v, half_width, cap, out):
+    """``np.minimum(space_filter(v, half_width), cap)`` (stage 4 and its cap)."""
+    space_filter(v, half_width, out)
+    for k in range(v.shape[0]):
+        out[k] = _np_min(out[k], cap[k])
+
+
+@_jit
+def tighten(v_cap, accel_scale, v_space, s_samples, s_out, factor, reach_back, reach_ahead,
+            cap_out, scale_out):  # fmt: skip
+    """:func:`sprayplan.planning.planner._tighten` into cap_out and scale_out (m,)."""
+    m = s_samples.shape[0]
+    need = np.ones(m)
+    for j in range(factor.shape[0]):
+        f = factor[j]
+        if f < 1.0:
+            lo = np.searchsorted(s_samples, s_out[j] - reach_back, side="left")
+            hi = np.searchsorted(s_samples, s_out[j] + reach_ahead, side="right")
+            for p in range(lo, hi):
+                need[p] = _np_min(need[p], f)
+    for p in range(m):
+        x = v_cap[p] * v_cap[p]
+        sc = accel_scale[p]
+        if need[p] < 1.0:
+            x = _np_min(x, ((v_space[p] * v_space[p]) * need[p]) * 0.99)
+            sc = sc * (need[p] * 0.99)
+        cap_out[p] = math.sqrt(x)
+        scale_out[p] = sc
+
+
+@_jit
+def speed_peak(pos, dt, out):
+    """The peak of :meth:`sprayplan.planning.trajectory.Trajectory.tcp_speed` from positions pos.
+
+    pos (M, 3), M >= 2: the maximum into out[0] and NumPy's argmax into out[1].
+    """
+    M = pos.shape[0]
+    best = -np.inf
+    arg = -1
+    for k in range(M):
+        kk = k if k < M - 1 else M - 2  # the last sample repeats the one before it
+        d0 = pos[kk + 1, 0] - pos[kk, 0]
+        d1 = pos[kk + 1, 1] - pos[kk, 1]
+        d2 = pos[kk + 1, 2] - pos[kk, 2]
+        sp = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2) / dt
+        if sp != sp:
+            out[0] = sp
+            out[1] = k
+            return
+        if arg < 0 or sp > best:
+            best = sp
+            arg = k
+    out[0] = best
+    out[1] = arg

@@ -1,0 +1,211 @@
+"""The raster: strokes joined by U-turns into one dense, continuous pose sequence.
+
+Turns (:func:`join_strokes`): beyond the overspray, each pair of strokes is joined by a
+straight run-out of the shorter end (so that both ends line up), then a quintic Hermite U-turn
+with end tangents of length ``2.4 g`` (``g`` = distance between the lined-up ends, the pitch
+on a panel) and zero second derivatives: tangent- and curvature-continuous with the strokes
+(curvature 0 at both ends), peak curvature ``2.20 / g`` (a half circle would have ``2 / g``
+with a jump from 0), reaching ``0.75 g`` beyond the stroke ends. The gun is off there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import make_interp_spline
+from scipy.spatial.transform import Rotation, RotationSpline, Slerp
+
+from ..errors import PathError
+from .strokes import _COUNT_TOL, Brush, Stroke, _frozen
+
+__all__ = ["RasterPath", "join_strokes", "TURN_TANGENT"]
+
+#: Length of the U-turn's end tangents, in units of the gap between the strokes (minimises
+#: the peak curvature of the quintic, to 2.20 / gap).
+TURN_TANGENT = 2.4
+_TURN_TABLE = 1024  # arc-length table points of a turn's quintic
+
+
+@dataclass(frozen=True, eq=False)
+class RasterPath:
+    """Strokes and turns joined into one dense, continuous pose sequence.
+
+    Attributes:
+        positions: (N, 3) TCP positions [m], at most ``step`` apart.
+        rotations: the N TCP orientations (one scipy ``Rotation``).
+        stroke: (N,) int: the stroke number (1 for the first) on stroke points, 0 on turns.
+        paint_spans: (n_strokes, 2) arc lengths along the whole path where the gun is over
+            the part, stroke by stroke [m] (``[paint_start, paint_end]``).
+        arc_length: (N,) cumulative chord length of ``positions`` from the start [m].
+        brush: the brush the strokes were made for.
+    """
+
+    positions: np.ndarray
+    rotations: Rotation
+    stroke: np.ndarray
+    paint_spans: np.ndarray
+    arc_length: np.ndarray
+    brush: Brush
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "positions", _frozen(self.positions))
+        stroke = np.array(self.stroke, dtype=int)
+        stroke.setflags(write=False)
+        object.__setattr__(self, "stroke", stroke)
+        object.__setattr__(self, "paint_spans", _frozen(self.paint_spans))
+        object.__setattr__(self, "arc_length", _frozen(self.arc_length))
+        n = len(self.positions)
+        if not (len(self.rotations) == len(self.stroke) == len(self.arc_length) == n):
+            raise PathError("positions, rotations, stroke and arc_length differ in length")
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+    @property
+    def n_strokes(self) -> int:
+        """Number of strokes."""
+        return len(self.paint_spans)
+
+    @property
+    def length(self) -> float:
+        """Length of the whole path [m]."""
+        return float(self.arc_length[-1])
+
+    def gun_on(self, s: np.ndarray | float) -> np.ndarray:
+        """Whether the gun is on (over the part) at arc length(s) ``s`` [m]."""
+        s = np.asarray(s, dtype=float)
+        on = (s[..., None] >= self.paint_spans[:, 0]) & (s[..., None] <= self.paint_spans[:, 1])
+        return on.any(axis=-1)
+
+
+def _dense_stroke(stroke: Stroke, step: float) -> tuple[np.ndarray, Rotation]:
+    """The stroke at equal chord-parameter steps <= ``step``.
+
+    A cubic spline through its points (exactly the line for a straight stroke), a rotation
+    spline through its poses.
+    """
+    s = stroke.s
+    n = max(1, int(np.ceil(stroke.length / step - _COUNT_TOL)))
+    u = np.linspace(0.0, stroke.length, n + 1)
+    k = min(3, len(s) - 1)
+    positions = make_interp_spline(s, stroke.points, k=k)(u)
+    positions[0], positions[-1] = stroke.points[0], stroke.points[-1]
+    return positions, RotationSpline(s, stroke.rotations)(u)
+
+
+def _hermite(t: np.ndarray, p0, m0, m1, p1) -> np.ndarray:
+    """Quintic Hermite curve with end tangents ``m0``, ``m1`` and zero second derivatives."""
+    t = t[:, None]
+    t3, t4, t5 = t**3, t**4, t**5
+    h5 = 10 * t3 - 15 * t4 + 6 * t5
+    return (
+        (1 - h5) * p0
+        + (t - 6 * t3 + 8 * t4 - 3 * t5) * m0
+        + (-4 * t3 + 7 * t4 - 3 * t5) * m1
+        + h5 * p1
+    )
+
+
+def _turn(a: Stroke, b: Stroke, step: float, index: int) -> tuple[np.ndarray, Rotation]:
+    """Interior points and poses of the turn from the end of ``a`` to the start of ``b``."""
+    p0, p1 = a.points[-1], b.points[0]
+    t0 = p0 - a.points[-2]
+    t1 = b.points[1] - p1
+    t0, t1 = t0 / np.linalg.norm(t0), t1 / np.linalg.norm(t1)
+    cos = float(t0 @ t1)
+    e = float((p1 - p0) @ t0)
+    run_out = lead_in = 0.0
+    if cos < 0.0:  # a U-turn: line the two ends up first
+        if e > 0.0:
+            run_out = e
+        else:
+            lead_in = e / cos
+    q0, q1 = p0 + run_out * t0, p1 - lead_in * t1
+    gap = float(np.linalg.norm(q1 - q0))
+    if gap < 1e-6:
+        raise PathError(f"strokes {index + 1} and {index + 2} end and start at the same point")
+    m = (TURN_TANGENT if cos < 0.0 else 1.0) * gap
+    table_t = np.linspace(0.0, 1.0, _TURN_TABLE + 1)
+    curve = _hermite(table_t, q0, m * t0, m * t1, q1)
+    table_s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
+    total = run_out + table_s[-1] + lead_in
+    n = max(2, int(np.ceil(total / step - _COUNT_TOL)))
+    s = np.linspace(0.0, total, n + 1)[1:-1]
+    points = np.empty((len(s), 3))
+    first = s < run_out
+    last = s > run_out + table_s[-1]
+    mid = ~first & ~last
+    points[first] = p0 + s[first, None] * t0
+    points[last] = p1 - (total - s[last])[:, None] * t1
+    t_mid = np.interp(s[mid] - run_out, table_s, table_t)
+    points[mid] = _hermite(t_mid, q0, m * t0, m * t1, q1)
+    x = s / total
+    weight = 10 * x**3 - 15 * x**4 + 6 * x**5  # orientation: C2 smoothstep slerp
+    ends = Rotation.concatenate([a.rotations[-1], b.rotations[0]])
+    return points, Slerp([0.0, 1.0], ends)(weight)
+
+
+def join_strokes(
+    strokes: tuple[Stroke, ...] | list[Stroke], brush: Brush, step: float = 0.002
+) -> RasterPath:
+    """Join strokes by smooth U-turns into one dense pose sequence.
+
+    Each stroke is sampled at equal steps of at most ``step`` along it (a cubic spline through
+    its points with the chord-length parameter, so a straight stroke stays exactly
+    straight); consecutive strokes are joined by the turn of the module docstring, sampled
+    at the same steps, its orientation slerped between the two strokes' end orientations
+    (with a quintic smoothstep, so the angular rate is zero at both ends). A cubic spline
+    through the result (chord-length parameter) stays within micrometres of the straight
+    strokes wherever the gun is on.
+
+    Args:
+        strokes: the strokes, in the order painted (as :func:`panel_strokes` returns them).
+        brush: the brush they were made for (kept in the result for the film model).
+        step: largest distance between consecutive points [m].
+
+    Returns:
+        The raster path.
+
+    Raises:
+        PathError: no strokes, ``step`` <= 0, or two strokes that meet end to start.
+    """
+    strokes = tuple(strokes)
+    if not strokes:
+        raise PathError("no strokes to join")
+    if not (isinstance(step, (int, float)) and step > 0.0 and np.isfinite(step)):
+        raise PathError(f"step must be > 0 [m], got {step!r}")
+    positions, rotations, labels, bounds = [], [], [], []
+    n_points = 0
+    for i, stroke in enumerate(strokes):
+        pts, rot = _dense_stroke(stroke, step)
+        bounds.append((n_points, n_points + len(pts) - 1))
+        positions.append(pts)
+        rotations.append(rot)
+        labels.append(np.full(len(pts), i + 1))
+        n_points += len(pts)
+        if i + 1 < len(strokes):
+            t_pts, t_rot = _turn(stroke, strokes[i + 1], step, i)
+            positions.append(t_pts)
+            rotations.append(t_rot)
+            labels.append(np.zeros(len(t_pts), dtype=int))
+            n_points += len(t_pts)
+    all_positions = np.concatenate(positions)
+    chords = np.linalg.norm(np.diff(all_positions, axis=0), axis=1)
+    if np.any(chords <= 1e-12):
+        raise PathError("the joined path has two equal consecutive points")
+    arc = np.concatenate([[0.0], np.cumsum(chords)])
+    spans = []
+    for stroke, (first, last) in zip(strokes, bounds, strict=True):
+        scale = (arc[last] - arc[first]) / stroke.length  # 1 but for rounding on curves
+        spans.append(
+            [arc[first] + stroke.paint_start * scale, arc[first] + stroke.paint_end * scale]
+        )
+    return RasterPath(
+        positions=all_positions,
+        rotations=Rotation.concatenate(rotations),
+        stroke=np.concatenate(labels),
+        paint_spans=np.array(spans),
+        arc_length=arc,
+        brush=brush,
+    )

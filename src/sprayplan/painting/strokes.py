@@ -1,0 +1,559 @@
+"""Stroke planners: parallel spray strokes over a part (one planner per part kind).
+
+The strokes are joined into one raster by :mod:`.raster`.
+
+Conventions (those of :mod:`sprayplan.painting.part`, plus the gun's):
+
+* SI units [m], every vector in the base frame of the robot; surface normals point out of
+  the part toward the painter.
+* TCP frame at the gun tip: ``z`` is the gun axis, from the tip toward the surface (the way
+  the paint travels), ``z = -normal``; ``x`` is the fan's long axis, across the strokes;
+  ``y = z x x``. With ``d`` the raster direction in the part's plane (see below),
+  ``x = d x normal`` and so ``y = -d``. For a panel facing -x (normal ``[-1, 0, 0]``) with
+  horizontal strokes that is exactly ``Rotation.from_euler("xyz", [0, 90, 0], degrees=True)``
+  (``z`` = +x base, ``x = -up`` = -z base).
+* The orientation does not depend on which way a stroke travels: alternate strokes run in
+  opposite directions (snake order) with the same orientation, so the wrist never flips.
+  On a panel it is constant over the whole raster.
+* Raster direction ``d``: ``"horizontal"`` is the part's ``right`` (the painter's right
+  hand, ``up x normal``), ``"vertical"`` its ``up``, a vector is projected into the part's
+  (principal) plane. The first stroke travels along ``+d``; strokes follow one another
+  along ``x = d x normal``: horizontal strokes from the top down (the first from the
+  painter's left to the right), vertical strokes from the painter's left to the right (the
+  first one upward).
+
+Stroke count: with ``E`` the part's extent across the strokes, ``w`` the fan width and
+``p = w (1 - overlap)`` the pitch, there are ``n = ceil((E - w) / p) + 1`` strokes, the
+fewest whose fans, ``p`` apart, cover ``E``: their fans span ``(n - 1) p + w >= E``, centred on
+the part so that the excess coverage is the same at both edges. A fan wider than the part
+(``w > E``) is an error (``brush.fan_width``); ``w == E`` gives one stroke.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+from trimesh.intersections import mesh_multiplane
+from trimesh.transformations import transform_points
+
+from ..errors import PathError, ScenarioError
+from .part import MeshPart, Panel
+
+__all__ = [
+    "Brush",
+    "Direction",
+    "Raster",
+    "Stroke",
+    "panel_strokes",
+    "mesh_strokes",
+    "part_strokes",
+]
+
+
+_COUNT_TOL = 1e-9  # slack in ceil() of the stroke count, against rounding
+_MERGE_TOL = 1e-7  # m: section end points closer than this are the same point
+_POSITION_SMOOTHING = 0.025  # m: Gaussian sigma of the TCP line along a mesh stroke
+_NORMAL_SMOOTHING = 0.025  # m: standard deviation of the Gaussian smoothing of normals
+
+
+def _frozen(a: object) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _number(name: str, value: object, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ScenarioError(name, value, f"must be a number [{unit}]")
+    v = float(value)
+    if not np.isfinite(v):
+        raise ScenarioError(name, value, f"must be finite [{unit}]")
+    return v
+
+
+@dataclass(frozen=True)
+class Brush:
+    """The spray fan.
+
+    Attributes:
+        fan_width: width of the fan on the surface, across the stroke [m], > 0.
+        standoff: distance from the gun tip to the surface along the gun axis [m], > 0.
+        overlap: fraction of the fan width by which neighbouring strokes overlap, in [0, 1).
+    """
+
+    fan_width: float
+    standoff: float
+    overlap: float
+
+    def __post_init__(self) -> None:
+        fan = _number("brush.fan_width", self.fan_width, "m")
+        if fan <= 0.0:
+            raise ScenarioError("brush.fan_width", self.fan_width, "must be > 0 [m]")
+        standoff = _number("brush.standoff", self.standoff, "m")
+        if standoff <= 0.0:
+            raise ScenarioError(
+                "brush.standoff", self.standoff, "must be > 0 [m] (the gun cannot touch the part)"
+            )
+        overlap = _number("brush.overlap", self.overlap, "-")
+        if not 0.0 <= overlap < 1.0:
+            raise ScenarioError(
+                "brush.overlap", self.overlap, f"must be in [0, 1) (a fraction), got {overlap!r}"
+            )
+        object.__setattr__(self, "fan_width", fan)
+        object.__setattr__(self, "standoff", standoff)
+        object.__setattr__(self, "overlap", overlap)
+
+    @property
+    def pitch(self) -> float:
+        """Distance between neighbouring strokes, ``fan_width * (1 - overlap)`` [m]."""
+        return self.fan_width * (1.0 - self.overlap)
+
+
+class Direction(enum.Enum):
+    """Named raster directions (see the module docstring)."""
+
+    HORIZONTAL = "horizontal"
+    VERTICAL = "vertical"
+
+
+@dataclass(frozen=True)
+class Raster:
+    """How the strokes are laid out.
+
+    Attributes:
+        direction: :class:`Direction` (or its name, ``"horizontal"``/``"vertical"``), or a
+            (3,) vector in the part's plane along which the strokes run; stored as the enum
+            or a unit tuple.
+        overspray: how far each stroke goes on beyond the part's edge, gun off [m], >= 0.
+    """
+
+    direction: Direction | str | tuple[float, float, float] = Direction.HORIZONTAL
+    overspray: float = 0.10
+
+    def __post_init__(self) -> None:
+        d = self.direction
+        if isinstance(d, str):
+            try:
+                d = Direction(d.strip().lower())
+            except ValueError:
+                raise ScenarioError(
+                    "raster.direction",
+                    self.direction,
+                    "must be 'horizontal', 'vertical' or a vector [x, y, z]",
+                ) from None
+        elif not isinstance(d, Direction):
+            try:
+                v = np.array(d, dtype=float)
+            except (TypeError, ValueError):
+                v = np.zeros(0)
+            if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) < 1e-12:
+                raise ScenarioError(
+                    "raster.direction",
+                    self.direction,
+                    "must be 'horizontal', 'vertical' or a non-zero vector [x, y, z]",
+                )
+            d = tuple(float(x) for x in v / np.linalg.norm(v))
+        object.__setattr__(self, "direction", d)
+        overspray = _number("raster.overspray", self.overspray, "m")
+        if overspray < 0.0:
+            raise ScenarioError("raster.overspray", self.overspray, "must be >= 0 [m]")
+        object.__setattr__(self, "overspray", overspray)
+
+    def axes(
+        self, normal: np.ndarray, up: np.ndarray, right: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(d, across)``: unit stroke direction and ``across = d x normal`` (the fan axis).
+
+        Args:
+            normal: (3,) unit part normal.
+            up: (3,) unit in-plane ``up`` of the part.
+            right: (3,) unit in-plane ``right`` of the part.
+
+        Raises:
+            ScenarioError: ``raster.direction`` is (nearly) along the normal.
+        """
+        if self.direction is Direction.HORIZONTAL:
+            d = np.asarray(right, dtype=float)
+        elif self.direction is Direction.VERTICAL:
+            d = np.asarray(up, dtype=float)
+        else:
+            v = np.asarray(self.direction)
+            d = v - normal * (v @ normal)
+            if np.linalg.norm(d) < 1e-6:
+                raise ScenarioError(
+                    "raster.direction",
+                    list(self.direction),
+                    "is along the part's normal; it must lie in the part's plane",
+                )
+        d = d / np.linalg.norm(d)
+        return d, np.cross(d, normal)
+
+
+def _orientation(d: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """(3, 3) TCP rotation matrix: columns ``x = d x n``, ``y = -d``, ``z = -n``."""
+    return np.column_stack([np.cross(d, normal), -d, -normal])
+
+
+@dataclass(frozen=True, eq=False)
+class Stroke:
+    """One straight or curved pass of the gun, with its overspray run-in and run-out.
+
+    Attributes:
+        points: (k, 3) TCP positions along the stroke, in the order travelled [m].
+        rotations: the k TCP orientations (one scipy ``Rotation``).
+        paint_start: arc length along the stroke where the gun comes over the part [m].
+        paint_end: arc length where it leaves the part [m]; the gun is on in between.
+        length: arc length of the stroke, the chord length of ``points`` [m] (computed).
+    """
+
+    points: np.ndarray
+    rotations: Rotation
+    paint_start: float
+    paint_end: float
+    length: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        points = np.array(self.points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2:
+            raise PathError(f"a stroke needs (k >= 2, 3) points, got shape {points.shape}")
+        if len(self.rotations) != len(points) or self.rotations.single:
+            raise PathError(f"a stroke needs one rotation per point: {len(points)} points")
+        chords = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        if np.any(chords <= 1e-12):
+            raise PathError("a stroke has two equal consecutive points")
+        length = float(chords.sum())
+        start, end = float(self.paint_start), float(self.paint_end)
+        if not -1e-9 <= start <= end <= length + 1e-9:
+            raise PathError(
+                f"paint span [{start:.6g}, {end:.6g}] m is not within the stroke "
+                f"[0, {length:.6g}] m"
+            )
+        object.__setattr__(self, "points", _frozen(points))
+        object.__setattr__(self, "paint_start", min(max(start, 0.0), length))
+        object.__setattr__(self, "paint_end", min(max(end, 0.0), length))
+        object.__setattr__(self, "length", length)
+
+    @property
+    def s(self) -> np.ndarray:
+        """(k,) arc length of each point from the start of the stroke [m]."""
+        chords = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
+        return np.concatenate([[0.0], np.cumsum(chords)])
+
+    def reversed(self) -> Stroke:
+        """The same stroke travelled the other way (same orientations, no wrist flip)."""
+        return Stroke(
+            points=self.points[::-1],
+            rotations=self.rotations[::-1],
+            paint_start=self.length - self.paint_end,
+            paint_end=self.length - self.paint_start,
+        )
+
+
+def _count(extent: float, brush: Brush) -> int:
+    """Number of strokes whose fans cover ``extent``; error if the fan is wider."""
+    if brush.fan_width > extent + 1e-12:
+        raise ScenarioError(
+            "brush.fan_width",
+            brush.fan_width,
+            f"the fan ({brush.fan_width:g} m) is wider than the part across the strokes "
+            f"({extent:.6g} m); use a narrower fan or another raster.direction",
+        )
+    return int(np.ceil(max(extent - brush.fan_width, 0.0) / brush.pitch - _COUNT_TOL)) + 1
+
+
+def _offsets(n: int, pitch: float) -> np.ndarray:
+    """Stroke offsets across the part from its middle, first at the negative side."""
+    return (np.arange(n) - 0.5 * (n - 1)) * pitch
+
+
+def panel_strokes(panel: Panel, brush: Brush, raster: Raster) -> tuple[Stroke, ...]:
+    """Parallel straight strokes over a panel, in snake order.
+
+    Stroke ``i`` lies ``standoff`` along the normal from the line at offset
+    ``(i - (n - 1) / 2) * pitch`` along ``across = d x normal`` from the centre (``n`` as in
+    the module docstring); it covers the panel between the two edges the line crosses and
+    runs on ``overspray`` beyond each. Even strokes travel along ``+d``, odd ones along
+    ``-d``. Each stroke has the points: start, edge, edge, end (the two overspray points
+    are left out when ``overspray`` is 0), all with the raster's one orientation.
+
+    Args:
+        panel: the part.
+        brush: fan width, standoff, overlap.
+        raster: direction and overspray.
+
+    Returns:
+        The strokes, in the order painted.
+
+    Raises:
+        ScenarioError: ``brush.fan_width`` wider than the panel across the strokes,
+            ``raster.direction`` along the normal.
+    """
+    n_vec = panel.normal
+    d, across = raster.axes(n_vec, panel.up, panel.right)
+    half = {"right": 0.5 * panel.width, "up": 0.5 * panel.height}
+    axes = {"right": panel.right, "up": panel.up}
+    extent = sum(2.0 * h * abs(across @ axes[k]) for k, h in half.items())
+    count = _count(extent, brush)
+    rotation = Rotation.from_matrix(_orientation(d, n_vec))
+    o = raster.overspray
+    strokes = []
+    for i, c in enumerate(_offsets(count, brush.pitch)):
+        lo, hi = -np.inf, np.inf
+        for k, h in half.items():  # clip the line c * across + t * d to the rectangle
+            dd, ca = d @ axes[k], c * (across @ axes[k])
+            if abs(dd) > 1e-12:
+                t1, t2 = sorted(((-h - ca) / dd, (h - ca) / dd))
+                lo, hi = max(lo, t1), min(hi, t2)
+        base = panel.center + c * across + brush.standoff * n_vec
+        ts = [lo - o, lo, hi, hi + o] if o > 0.0 else [lo, hi]
+        points = base + np.outer(ts, d)
+        stroke = Stroke(
+            points=points,
+            rotations=Rotation.concatenate([rotation] * len(ts)),
+            paint_start=o,
+            paint_end=o + (hi - lo),
+        )
+        strokes.append(stroke if i % 2 == 0 else stroke.reversed())
+    return tuple(strokes)
+
+
+def _chains(segments: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Polylines from a plane section's segments.
+
+    Args:
+        segments: (m, 2, 3) segment end points [m].
+        faces: (m,) face of each segment.
+
+    Returns:
+        ``(points (q, 3), faces (q - 1,))`` per polyline; a closed loop is returned open
+        (its closing segment kept, the first point repeated at the end).
+    """
+    keep = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1) > _MERGE_TOL
+    segments, faces = segments[keep], faces[keep]
+    if not len(segments):
+        return []
+    ends = segments.reshape(-1, 3)
+    pairs = cKDTree(ends).query_pairs(_MERGE_TOL, output_type="ndarray")
+    n_ends = len(ends)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n_ends, n_ends))
+    _, node_of = connected_components(graph, directed=False)
+    n_nodes = node_of.max() + 1
+    position = np.zeros((n_nodes, 3))
+    np.add.at(position, node_of, ends)
+    position /= np.bincount(node_of, minlength=n_nodes)[:, None]
+    edge_nodes = node_of.reshape(-1, 2)
+    incident: list[list[int]] = [[] for _ in range(n_nodes)]
+    for e, (a, b) in enumerate(edge_nodes):
+        if a != b:
+            incident[a].append(e)
+            incident[b].append(e)
+    used = np.zeros(len(edge_nodes), dtype=bool)
+    used[edge_nodes[:, 0] == edge_nodes[:, 1]] = True
+
+    def walk(node: int, edge: int) -> tuple[np.ndarray, np.ndarray]:
+        nodes, walked = [node], []
+        while True:
+            used[edge] = True
+            walked.append(edge)
+            a, b = edge_nodes[edge]
+            node = b if a == node else a
+            nodes.append(node)
+            if len(incident[node]) != 2:
+                break
+            nxt = [e for e in incident[node] if not used[e]]
+            if not nxt:
+                break
+            edge = nxt[0]
+        return position[nodes], faces[walked]
+
+    chains = []
+    for start in range(n_nodes):  # open chains: from ends and branch points
+        if len(incident[start]) != 2:
+            for e in incident[start]:
+                if not used[e]:
+                    chains.append(walk(start, e))
+    for e in range(len(edge_nodes)):  # what is left are closed loops
+        if not used[e]:
+            chains.append(walk(int(edge_nodes[e, 0]), e))
+    return chains
+
+
+def _smooth(x: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian smoothing along axis 0 that keeps linear trends at the ends (odd padding)."""
+    k = len(x)
+    if k < 3 or sigma <= 0.0:
+        return x
+    m = min(k - 1, int(np.ceil(4.0 * sigma)))
+    padded = np.concatenate([2.0 * x[0] - x[m:0:-1], x, 2.0 * x[-1] - x[-2 : -m - 2 : -1]])
+    return gaussian_filter1d(padded, sigma, axis=0, mode="nearest")[m : m + k]
+
+
+def _run_on(line: np.ndarray, ext: np.ndarray, spacing: float) -> np.ndarray:
+    """Points beyond the end of ``line`` (k, 3) at distances ``ext``, its curvature fading out.
+
+    The end's tangent ``t`` and curvature vector ``k`` (a quadratic fit over the last 50 mm)
+    continue, the curvature fading along a smoothstep over the run-on's length ``L``:
+    ``p(e) = p_end + t e + k L^2 (x^2/2 - x^4/4 + x^5/10)`` with ``x = e / L``, whose second
+    derivative is ``k (1 - 3 x^2 + 2 x^3)``. A straight run-on would stop the curving at the
+    part's edge at once, and the joints would see that as jerk over the part.
+    """
+    n = min(len(line), max(3, int(round(0.05 / spacing)) + 1))
+    tail = line[-n:]
+    u = (np.arange(n) - (n - 1)) * spacing  # 0 at the end
+    coef = np.polyfit(u, tail, 2) if n >= 3 else np.zeros((3, 3))
+    t = coef[1] / max(np.linalg.norm(coef[1]), 1e-12)
+    k = 2.0 * coef[0]
+    k -= (k @ t) * t  # curvature is normal to the tangent
+    length = float(ext[-1])
+    x = ext / length
+    bend = length**2 * (x**2 / 2 - x**4 / 4 + x**5 / 10)
+    return line[-1] + ext[:, None] * t + bend[:, None] * k
+
+
+def _extend_rotations(rotations: Rotation, ext: np.ndarray, spacing: float) -> Rotation:
+    """The stroke's orientations with run-ons at both ends whose turn rate fades to zero.
+
+    Holding the orientation on the run-on would stop the gun's turning at the part's edge at
+    once, and the joints would need an unbounded acceleration there, so the planner would
+    slow down over the part. Instead the body-frame turn rate ``w`` at each end fades to zero
+    over the run-on of length ``L`` along a smoothstep, ``w (1 - 3 x^2 + 2 x^3)`` with
+    ``x = e / L``, so that the turn rate and its derivative are continuous at the edge (the
+    joints' jerk stays bounded there): the angle at distance ``e`` is ``w L (x - x^3 + x^4/2)``.
+    """
+    length = float(ext[-1])
+    x = ext / length
+    angle = length * (x - x**3 + 0.5 * x**4)  # (n_ext,) [m] times the end rate [rad/m]
+    w0 = (rotations[0].inv() * rotations[1]).as_rotvec() / spacing
+    w1 = (rotations[-2].inv() * rotations[-1]).as_rotvec() / spacing
+    before = rotations[0] * Rotation.from_rotvec(-angle[::-1, None] * w0)
+    after = rotations[-1] * Rotation.from_rotvec(angle[:, None] * w1)
+    return Rotation.concatenate([before, rotations, after])
+
+
+def mesh_strokes(
+    part: MeshPart, brush: Brush, raster: Raster, *, spacing: float = 0.005
+) -> tuple[Stroke, ...]:
+    """Strokes over a mesh, from parallel plane sections (as noether's plane slicer).
+
+    The painted faces are cut by planes ``pitch`` apart, perpendicular to ``across = d x
+    normal`` of the principal plane (``n`` planes as in the module docstring, spread over the
+    part's extent along ``across``; on a surface tilted by ``a`` to the principal plane,
+    across the strokes, the spacing along the surface is ``pitch / cos a``). Each cut is
+    chained into polylines, ordered along ``d``, resampled every ``spacing`` along the
+    surface; a polyline shorter than the fan width (a sliver) is dropped. Surface normals are
+    the vertex normals interpolated across each face, smoothed along the stroke (Gaussian,
+    10 mm); the TCP is ``standoff`` along them, the gun axis is ``-normal`` and the fan axis
+    ``x = tangent x normal``, the tangent pointing along ``+d`` whatever the travel direction.
+    Each stroke runs on straight for ``overspray`` along its end tangents, the orientation
+    turning at a rate that fades to zero (:func:`_extend_rotations`). Strokes on successive
+    planes alternate direction (snake order); several pieces on
+    one plane are painted one after the other in the plane's direction.
+
+    Args:
+        part: the mesh part.
+        brush: fan width, standoff, overlap.
+        raster: direction (in the principal plane) and overspray.
+        spacing: distance between stroke points along the surface [m].
+
+    Returns:
+        The strokes, in the order painted.
+
+    Raises:
+        ScenarioError: ``brush.fan_width`` wider than the part across the strokes,
+            ``raster.direction`` along the normal.
+        PathError: no stroke is left (every cut shorter than the fan width).
+    """
+    if not spacing > 0.0:
+        raise PathError(f"spacing must be > 0, got {spacing!r}")
+    fm = part.facing_mesh
+    center, normal = part.center, part.normal
+    d, across = raster.axes(normal, part.up, part.right)
+    proj = (fm.vertices - center) @ across
+    lo, hi = float(proj.min()), float(proj.max())
+    count = _count(hi - lo, brush)
+    heights = 0.5 * (lo + hi) + _offsets(count, brush.pitch)
+    lines, to_3d, face_index = mesh_multiplane(fm, center, across, heights)
+    o = raster.overspray
+    n_ext = int(np.ceil(o / spacing - _COUNT_TOL)) if o > 0.0 else 0
+    ext = np.linspace(0.0, o, n_ext + 1)[1:]  # run-on distances beyond an end
+    sigma = _NORMAL_SMOOTHING / spacing
+    strokes: list[Stroke] = []
+    plane_number = 0
+    for seg2d, transform, faces in zip(lines, to_3d, face_index, strict=True):
+        if not len(seg2d):
+            continue
+        flat = np.column_stack([seg2d.reshape(-1, 2), np.zeros(2 * len(seg2d))])
+        segments = transform_points(flat, transform).reshape(-1, 2, 3)
+        pieces = []
+        for pts, fcs in _chains(segments, np.asarray(faces)):
+            if (pts[-1] - pts[0]) @ d < 0.0:
+                pts, fcs = pts[::-1], fcs[::-1]
+            cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+            if cum[-1] < brush.fan_width:
+                continue  # a sliver
+            s = np.linspace(0.0, cum[-1], max(2, int(np.ceil(cum[-1] / spacing)) + 1))
+            seg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(pts) - 2)
+            frac = (s - cum[seg]) / np.maximum(cum[seg + 1] - cum[seg], 1e-300)
+            surface = pts[seg] + frac[:, None] * (pts[seg + 1] - pts[seg])
+            face = fcs[seg]
+            # face normals, smoothed along the stroke: the vertex normals on the part's
+            # boundary average only the faces on one side and lean, which would slow the
+            # gun's turning (and the gun) just inside the edge
+            normals = fm.face_normals[face]
+            normals = _smooth(normals, sigma)
+            normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+            # the facets' kinks would reach the joints as jerk: smooth the TCP line too (it moves
+            # by about sigma^2 / 2R off the ideal offset surface, 0.2 mm at R = 1.5 m)
+            tcp = surface + brush.standoff * normals
+            tangent = np.gradient(tcp, axis=0)
+            tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+            x = np.cross(tangent, normals)
+            x /= np.linalg.norm(x, axis=1, keepdims=True)
+            z = -normals
+            frames = np.stack([x, np.cross(z, x), z], axis=2)  # columns x, y, z
+            rotations = Rotation.from_matrix(frames)
+            points = np.concatenate(
+                [_run_on(tcp[::-1], ext, spacing)[::-1], tcp, _run_on(tcp, ext, spacing)]
+            )
+            # the facets' kinks would reach the joints as jerk: smooth the whole TCP line (it
+            # moves by about sigma^2 / 2R off the offset surface, 0.2 mm at R = 1.5 m)
+            points = _smooth(points, _POSITION_SMOOTHING / spacing)
+            rot = _extend_rotations(rotations, ext, spacing) if n_ext else rotations
+            chord = np.concatenate(
+                [[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+            )
+            paint = chord[[n_ext, n_ext + len(tcp) - 1]]  # the part's edges, after smoothing
+            stroke = Stroke(
+                points=points, rotations=rot, paint_start=float(paint[0]), paint_end=float(paint[1])
+            )
+            pieces.append(((pts[0] @ d), stroke))
+        if not pieces:
+            continue
+        pieces.sort(key=lambda item: item[0])
+        if plane_number % 2:
+            strokes.extend(st.reversed() for _, st in reversed(pieces))
+        else:
+            strokes.extend(st for _, st in pieces)
+        plane_number += 1
+    if not strokes:
+        raise PathError(
+            f"no stroke over {part.source}: every cut is shorter than the fan width "
+            f"({brush.fan_width:g} m)"
+        )
+    return tuple(strokes)
+
+
+def part_strokes(part: Panel | MeshPart, brush: Brush, raster: Raster) -> tuple[Stroke, ...]:
+    """:func:`panel_strokes` or :func:`mesh_strokes`, whichever fits the part."""
+    if isinstance(part, Panel):
+        return panel_strokes(part, brush, raster)
+    if isinstance(part, MeshPart):
+        return mesh_strokes(part, brush, raster)
+    raise TypeError(f"part must be a Panel or a MeshPart, got {type(part).__name__}")

@@ -1,0 +1,795 @@
+"""plan(): the look-ahead planner, composed from its stages, with a final verified output.
+
+The data flow, one function per stage (each callable and inspectable on its own):
+
+1. ``path.sample(ds)`` with ``ds = speed * sample_time`` (Eq. 1) and :func:`ik.solve_path`;
+2. :func:`speed_limits`: constant-speed accelerations and per-joint minimum times
+   (Eqs. 2-4), the joint velocity cap and the curvature cap, as a bound on ``x = v^2``;
+3. :func:`lookahead_profile`: significant points and the forward and backward passes
+   (Eqs. 5-8; solved exactly in the phase plane by default, the paper's rule on request);
+4. :func:`space_filter`: the centred moving average over samples;
+5. :func:`time_profile`: conversion to time (Eqs. 9-10), resampling at ``output_dt`` and the
+   causal moving average in time, sized to honour the jerk limit;
+6. :func:`build_trajectory`: joint positions at the output times from a C4 (quintic) spline
+   of ``q`` over ``s``, derivatives by finite differences.
+
+The filters can push a joint past its limit, so :func:`plan` checks the dense output and,
+where a ratio exceeds 1, lowers the speed cap around the offending arc lengths and reruns
+stages 3-6, until every limit holds (:class:`PlanningError` otherwise). A jerk violation
+that persists past five rounds also widens the time filter by 20 % a round (four times at
+most): a local slow-down makes new ramps whose jerk the same filter cannot bound.
+
+Decisions beyond ``ALGORITHM.md`` (measured on the paper's experiment, see the README):
+
+* the space filter averages ``x = v^2`` instead of ``v``: a constant-acceleration ramp is
+  linear in ``x``, so the centred average leaves the start and stop ramps exact instead of
+  distorting their square-root shape;
+* the causal time filter is applied to ``s(t)``; it is the same filter on ``v(t)`` (the
+  average commutes with differencing) and keeps the end exactly at the path's end;
+* the significant points (step 6) are computed and kept in :class:`SpeedStages`, but the
+  exact passes need no subsampling to be cheap: they walk only the ramps, from the samples
+  where the cap rises (or falls) faster than the joints allow, that is from the local minima
+  the paper starts from (2.6 ms for both passes over the paper's 2292 samples in Python, all
+  refinement rounds included; 0.12 ms compiled).
+
+Where the IK backend setting asks for them or they pay (:mod:`sprayplan.kernels.compiled`), stages
+2-6 and the checks run compiled kernels (:mod:`sprayplan.kernels.plan_kernel`) that repeat the NumPy
+code's arithmetic: the same bits, the stages after IK in 3.2 instead of 11-13 ms on the
+paper's path. A single plan in a fresh process runs NumPy.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+from ..errors import PlanningError, ScenarioError
+from ..kernels import compiled
+from ..kinematics.ik import JointPath, refine_joint_path, solve_path, tcp_positions
+from ..kinematics.path import CartesianPath
+from ..kinematics.robot import Robot
+from . import filters, lookahead, timing
+from .limits import Limits
+from .results import Method, Plan, PlannerSettings, SpeedLimits, SpeedStages
+from .trajectory import Trajectory, finite_differences
+
+__all__ = [
+    "speed_limits",
+    "lookahead_profile",
+    "space_filter",
+    "time_profile",
+    "build_trajectory",
+    "plan",
+    "plan_joint_path",
+    "solve_joint_path",
+]
+
+
+class _timed:
+    """``with _timed(timings, stage):`` adds the block's wall time to ``timings[stage]`` [s]."""
+
+    __slots__ = ("timings", "stage", "start")
+
+    def __init__(self, timings: dict[str, float], stage: str) -> None:
+        self.timings, self.stage = timings, stage
+
+    def __enter__(self) -> None:
+        self.start = time.perf_counter()
+
+    def __exit__(self, *exc: object) -> None:
+        elapsed = time.perf_counter() - self.start
+        self.timings[self.stage] = self.timings.get(self.stage, 0.0) + elapsed
+
+
+# ---------------------------------------------------------------------- stages
+def joint_spline(joint_path: JointPath) -> BSpline:
+    """The joint spline ``q(s)`` the output is sampled from (:meth:`JointPath.spline`)."""
+    return joint_path.spline()
+
+
+def speed_limits(
+    joint_path: JointPath,
+    spline: BSpline,
+    limits: Limits,
+    sample_time: float,
+    margin: float = 1.0,
+    jerk_level: np.ndarray | None = None,
+) -> SpeedLimits:
+    """Stage 2: Eqs. 2-4 and the caps from joint velocity limits and path curvature.
+
+    Args:
+        joint_path: IK solution on the path samples.
+        spline: :func:`joint_spline` of it.
+        limits: the limits.
+        sample_time: ``T`` of Eq. 1 [s].
+        margin: fraction of each joint limit to aim for.
+        jerk_level: (n,) joint jerk [rad/s^3] that the path's geometry alone may not exceed
+            at constant speed; ``limits.joint_jerk * margin`` if ``None`` (no cap without a
+            jerk limit).
+    """
+    s, q = joint_path.s, joint_path.q
+    a = limits.joint_acceleration * margin
+    if jerk_level is None and limits.joint_jerk is not None:
+        jerk_level = limits.joint_jerk * margin
+    kernel = compiled.kernel()
+    if kernel is not None:
+        return _speed_limits_compiled(
+            kernel, s, q, spline, a, limits, sample_time, margin, jerk_level
+        )
+    qdd_c = lookahead.constant_speed_accelerations(s, q, limits.speed)
+    t_min = lookahead.minimum_times(qdd_c, a, sample_time)
+    v_eq4 = lookahead.tangential_speed_limit(t_min, sample_time, limits.speed)
+    dq, ddq = spline(s, 1), spline(s, 2)
+    v_accel = np.minimum(v_eq4, lookahead.curvature_speed_limit(ddq, a))
+    caps = [
+        v_accel,
+        lookahead.joint_velocity_speed_limit(dq, limits.joint_velocity * margin),
+        # a hair below the desired speed: the TCP speed measured by FK of the output
+        # joints then stays below it too
+        np.full(len(s), limits.speed * (1.0 - 1e-6)),
+    ]
+    if jerk_level is not None:
+        caps.append(lookahead.jerk_speed_limit(spline(s, 3), jerk_level))
+    v_cap = np.minimum.reduce(caps)
+    return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, v_accel, dq, ddq)
+
+
+def _spline_values(kernel, spline: BSpline, x: np.ndarray, nu: int = 0) -> np.ndarray:
+    """``spline(x, nu)`` (joints (M, n)) by the compiled evaluation: the same bits."""
+    c = np.ascontiguousarray(spline.c.reshape(len(spline.c), -1), dtype=float)
+    out = np.empty((len(x), c.shape[1]))
+    kernel.bspline_eval(spline.t, c, spline.k, np.ascontiguousarray(x, dtype=float), nu, out)
+    return out
+
+
+def _speed_limits_compiled(
+    kernel,
+    s: np.ndarray,
+    q: np.ndarray,
+    spline: BSpline,
+    a: np.ndarray,
+    limits: Limits,
+    sample_time: float,
+    margin: float,
+    jerk_level: np.ndarray | None,
+) -> SpeedLimits:
+    """:func:`speed_limits` by the compiled kernels (:mod:`sprayplan.kernels.plan_kernel`)."""
+    m, n = q.shape
+    dq, ddq = _spline_values(kernel, spline, s, 1), _spline_values(kernel, spline, s, 2)
+    d3q = dq if jerk_level is None else _spline_values(kernel, spline, s, 3)
+    jerk = np.empty(0) if jerk_level is None else np.ascontiguousarray(jerk_level, dtype=float)
+    qdd_c, t_min = np.empty((m, n)), np.empty((m, n))
+    v_eq4, v_accel, v_cap, x_jerk = (np.empty(m) for _ in range(4))
+    kernel.speed_limits(
+        np.ascontiguousarray(s),
+        np.ascontiguousarray(q, dtype=float),
+        dq,
+        ddq,
+        d3q,
+        np.ascontiguousarray(a, dtype=float),
+        np.ascontiguousarray(limits.joint_velocity * margin, dtype=float),
+        jerk,
+        float(limits.speed),
+        float(limits.speed**2),
+        float(sample_time),
+        float(limits.speed * (1.0 - 1e-6)),
+        qdd_c,
+        t_min,
+        v_eq4,
+        v_accel,
+        v_cap,
+        x_jerk,
+    )
+    if jerk_level is not None:
+        v_cap = np.minimum(v_cap, np.cbrt(x_jerk))
+    return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, v_accel, dq, ddq)
+
+
+def lookahead_profile(
+    s: np.ndarray,
+    v_cap: np.ndarray,
+    speed_lim: SpeedLimits,
+    joint_path: JointPath,
+    acceleration_limit: np.ndarray,
+    method: Method = Method.LOOKAHEAD,
+    repeats: int = 200,
+    v_start: float = 0.0,
+    v_end: float = 0.0,
+) -> np.ndarray:
+    """Stage 3: the look-ahead passes; returns the speed (m,) [m/s].
+
+    The profile starts at ``v_start`` and ends at ``v_end`` (0: at rest; the paper's rule
+    supports rest ends only). ``acceleration_limit`` is (n,) or, per sample, (m, n)
+    [rad/s^2].
+    """
+    if method is Method.LOOKAHEAD_PAPER:
+        return lookahead.paper_passes(s, v_cap, joint_path.dq_ds, acceleration_limit, repeats)
+    x = lookahead.forward_pass(
+        s, v_cap**2, speed_lim.dq, speed_lim.ddq, acceleration_limit, v_start**2
+    )
+    x = lookahead.backward_pass(s, x, speed_lim.dq, speed_lim.ddq, acceleration_limit, v_end**2)
+    return np.sqrt(x)
+
+
+def space_filter(v: np.ndarray, half_width: int) -> np.ndarray:
+    """Stage 4: centred moving average of ``v^2`` over the samples; returns the speed (m,)."""
+    kernel = compiled.kernel()
+    if kernel is not None and np.ndim(v) == 1:
+        out = np.empty(len(v))
+        kernel.space_filter(np.ascontiguousarray(v, dtype=float), int(half_width), out)
+        return out
+    return np.sqrt(np.maximum(filters.centred_moving_average(v**2, half_width), 0.0))
+
+
+def time_profile(
+    s: np.ndarray,
+    v: np.ndarray,
+    dt: float,
+    window: int,
+    v_start: float = 0.0,
+    v_end: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stage 5: time law at the output rate, after the causal moving average.
+
+    A path that starts (ends) at rest keeps the robot at rest on its first (last) two
+    samples. A path entered at ``v_start > 0`` is filtered as if the motion had run at that
+    speed before it, and the filter's delay, ``(window - 1) / 2`` samples (``window`` odd), is
+    cut off, so that the output starts exactly at ``s[0]`` at ``v_start`` when the profile is
+    constant over the first ``window`` samples (:func:`plan_joint_path` makes it so); the
+    same at the end with ``v_end``.
+
+    Returns:
+        ``(t, s_t, v_t)``, each (M,): times [s], arc length [m], speed [m/s].
+    """
+    # the profile's own end speeds (the cap may sit a hair below the requested ones)
+    v_start = float(v[0]) if v_start > 0 else 0.0
+    v_end = float(v[-1]) if v_end > 0 else 0.0
+    if v_end > 0:
+        v = _whole_periods(s, v, dt, v_start, v_end)
+    kernel = compiled.kernel()
+    if kernel is not None and len(s) >= 2:
+        s, v = np.ascontiguousarray(s, dtype=float), np.ascontiguousarray(v, dtype=float)
+        t_k = np.empty(len(s))
+        kernel.sample_times(s, v, t_k)
+        m = timing.output_samples(float(t_k[-1]), dt)
+        w = max(1, int(window))
+        s_f, v_f = np.empty(m + w - 1), np.empty(m + w - 1)
+        kernel.time_law(s, v, t_k, dt, w, v_start, v_end, v_start * dt, v_end * dt, s_f, v_f)
+    else:
+        t_k = timing.sample_times(s, v)
+        t_out, s_out, v_out = timing.resample(t_k, s, v, dt)
+        s_f = filters.causal_moving_average(s_out, window, s[0], s[-1], v_start * dt, v_end * dt)
+        v_f = filters.causal_moving_average(v_out, window, v_start, v_end)
+        m = len(s_out)
+    delay = (window - 1) // 2
+    first = delay if v_start > 0 else 0
+    last = m - 1 + delay if v_end > 0 else len(s_f) - 1
+    s_f, v_f = s_f[first : last + 1], v_f[first : last + 1]
+    # a held end is constant over the filter's window, so the cut lands exactly on it; where
+    # a refinement lowered the speed there, the end speed cannot be held
+    for value, got, end in ((v_start, s_f[0], s[0]), (v_end, s_f[-1], s[-1])):
+        if value > 0 and abs(got - end) > 1e-9:
+            raise PlanningError(
+                f"the path cannot be {'entered' if end == s[0] else 'left'} at {value:g} m/s: "
+                f"the joints need a slower speed there"
+            )
+    if v_start > 0:
+        s_f[0], v_f[0] = s[0], v_start
+    else:  # one more rest sample: the finite-difference velocity is zero there
+        s_f, v_f = np.concatenate([[s[0]], s_f]), np.concatenate([[0.0], v_f])
+        s_f[1], v_f[1] = s[0], 0.0
+    if v_end > 0:
+        s_f[-1], v_f[-1] = s[-1], v_end
+    else:
+        s_f, v_f = np.concatenate([s_f, [s[-1]]]), np.concatenate([v_f, [0.0]])
+    return np.arange(len(s_f)) * dt, s_f, v_f
+
+
+def _whole_periods(
+    s: np.ndarray, v: np.ndarray, dt: float, v_start: float, v_end: float
+) -> np.ndarray:
+    """The profile slowed by a hair between its held ends so that it lasts whole periods.
+
+    A path left at a speed must reach its end exactly on an output sample; the speeds
+    between the stretches held at ``v_start`` and ``v_end`` are divided by a factor ``f``
+    (1 <= f < 1 + dt / duration), found by the secant method, so that the time law lasts a
+    whole number of periods. The held ends keep their exact speeds.
+    """
+    t_end = timing.sample_times(s, v)[-1]
+    target = np.ceil(t_end / dt - 1e-9) * dt
+    if target - t_end <= 1e-12:
+        return v
+    free = np.ones(len(v), dtype=bool)
+    for value, idx in ((v_start, np.arange(len(v))), (v_end, np.arange(len(v))[::-1])):
+        if value > 0:
+            held = np.abs(v[idx] - value) <= 1e-12
+            run = int(np.argmin(held)) if not held.all() else len(v)
+            free[idx[:run]] = False
+    if not free.any():
+        return v
+
+    def duration(f: float) -> float:
+        w = v.copy()
+        w[free] /= f
+        return float(timing.sample_times(s, w)[-1])
+
+    f0, f1 = 1.0, 1.0 + (target - t_end) / t_end
+    d0, d1 = t_end, duration(f1)
+    for _ in range(8):
+        if abs(d1 - target) < 1e-13 or d1 == d0:
+            break
+        f0, f1, d0 = f1, f1 + (target - d1) * (f1 - f0) / (d1 - d0), d1
+        d1 = duration(f1)
+    out = v.copy()
+    out[free] /= f1
+    return out
+
+
+def build_trajectory(
+    robot: Robot,
+    path: CartesianPath,
+    spline: BSpline,
+    t: np.ndarray,
+    s: np.ndarray,
+    v: np.ndarray,
+    dt: float,
+    q: np.ndarray | None = None,
+    derivatives: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> Trajectory:
+    """Stage 6: joint positions at the output times from the joint spline ``q(s)``.
+
+    ``q`` (M, n) are those positions when the caller already evaluated the spline at ``s``,
+    and ``derivatives`` their :func:`~sprayplan.planning.trajectory.finite_differences` when it
+    computed those too.
+    """
+    s = np.clip(s, 0.0, path.length)
+    q = spline(s) if q is None else q
+    if derivatives is None:
+        return Trajectory.from_samples(t, s, v, path.position(s), q, robot.joint_names, dt)
+    qd, qdd, qddd = derivatives
+    return Trajectory(t, s, v, path.position(s), q, qd, qdd, qddd, robot.joint_names, float(dt))
+
+
+def _check_moving(s: np.ndarray, v: np.ndarray, speed: float, joint_path: JointPath) -> None:
+    """Raise where the profile stops inside the path (a singular or unreachable stretch)."""
+    slow = np.flatnonzero(v[1:-1] < 1e-6 * speed)
+    if len(slow):
+        k = int(slow[0]) + 1
+        wp = joint_path.samples.nearest_waypoint(float(s[k]))
+        raise PlanningError(
+            f"the speed falls to zero at sample {k} (s = {s[k]:.4f} m, near waypoint {wp}): "
+            f"a joint would need an unbounded velocity or acceleration there (singular "
+            f"configuration? smallest Jacobian singular value "
+            f"{joint_path.min_sigma[k]:.2g})"
+        )
+
+
+# ---------------------------------------------------------------------- refinement
+def _required_scale(
+    q: np.ndarray, v: np.ndarray, dt: float, limits: Limits, jerk_boost: float = 1.0
+) -> tuple[np.ndarray, float, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per output sample, the factor on ``x = v^2`` that would bring every ratio to <= 1.
+
+    Args:
+        q: (M, n) output joint positions [rad].
+        v: (M,) output speed [m/s].
+        dt: output period [s].
+        limits: the limits to meet.
+        jerk_boost: multiplier of the jerk term's exponent (raised where the jerk tightening
+            stalls).
+
+    Returns:
+        ``(factor, jerk_ratio, derivatives)``: (M,) factors (1 where every limit holds), the
+        worst ratio to the jerk limit (0 without one; where it is at most 1, compiled, a
+        lower bound), and ``finite_differences(q, dt)`` (``None`` compiled).
+    """
+    kernel = compiled.kernel()
+    if kernel is not None and len(q) >= 4:
+        return _required_scale_compiled(kernel, q, v, dt, limits, jerk_boost)
+    qd, qdd, qddd = finite_differences(q, dt)
+    r_acc = np.max(np.abs(qdd) / limits.joint_acceleration, axis=1)
+    fwd = np.abs(np.diff(q, axis=0)) / dt
+    r_vel = np.max(
+        np.maximum(np.abs(qd), np.vstack([fwd, fwd[-1:]])) / limits.joint_velocity, axis=1
+    )
+    f = np.ones(len(q))
+    jerk_ratio = 0.0
+    bad = r_acc > 1.0
+    f[bad] = np.minimum(f[bad], 1.0 / r_acc[bad])
+    bad = r_vel > 1.0
+    f[bad] = np.minimum(f[bad], 1.0 / r_vel[bad] ** 2)
+    if limits.joint_jerk is not None:
+        r_j = np.max(np.abs(qddd) / limits.joint_jerk, axis=1)
+        # the jerk finite difference at sample j spans j-2..j+1
+        r_j = np.maximum(r_j, np.concatenate([r_j[1:], [0.0]]))
+        bad = r_j > 1.0
+        jerk_ratio = float(r_j.max()) if len(r_j) else 0.0
+        f[bad] = np.minimum(f[bad], r_j[bad] ** (-2.0 / 3.0 * jerk_boost))
+    sp = v / limits.speed
+    bad = sp > 1.0
+    f[bad] = np.minimum(f[bad], 1.0 / sp[bad] ** 2)
+    return f, jerk_ratio, (qd, qdd, qddd)
+
+
+def _required_scale_compiled(
+    kernel, q: np.ndarray, v: np.ndarray, dt: float, limits: Limits, jerk_boost: float
+) -> tuple[np.ndarray, float, None]:
+    """:func:`_required_scale` by the compiled kernel (the jerk term's power by NumPy).
+
+    The factors have the same bits; the derivatives are left to the output (``None``: the
+    rounds before the last do not need them), and the jerk ratio is exact where it exceeds 1
+    (only there does it act).
+    """
+    q = np.ascontiguousarray(q, dtype=float)
+    f, r_j = np.empty(len(q)), np.empty(len(q))
+    jerk = np.empty(0) if limits.joint_jerk is None else limits.joint_jerk
+    kernel.required_factor(
+        q,
+        np.ascontiguousarray(v, dtype=float),
+        dt,
+        2.0 * dt,
+        dt**2,
+        dt**3,
+        limits.joint_acceleration,
+        limits.joint_velocity,
+        jerk,
+        float(limits.speed),
+        f,
+        r_j,
+    )
+    jerk_ratio = 0.0
+    if limits.joint_jerk is not None:
+        r_j = np.maximum(r_j, np.concatenate([r_j[1:], [0.0]]))
+        bad = r_j > 1.0
+        jerk_ratio = float(r_j.max()) if len(r_j) else 0.0
+        f[bad] = np.minimum(f[bad], r_j[bad] ** (-2.0 / 3.0 * jerk_boost))
+    return f, jerk_ratio, None
+
+
+def _tcp_speed_scale(fk: np.ndarray, dt: float, speed: float) -> np.ndarray:
+    """Per output sample, the factor on ``x`` that keeps the TCP speed <= speed.
+
+    Args:
+        fk: (M, 3) TCP positions by forward kinematics of the output joints [m].
+        dt: output period [s].
+        speed: the desired TCP speed [m/s].
+    """
+    kernel = compiled.kernel()
+    if kernel is not None and len(fk) >= 2:
+        out = np.empty(len(fk))
+        kernel.tcp_speed_scale(np.ascontiguousarray(fk, dtype=float), dt * speed, out)
+        return out
+    sp = np.linalg.norm(np.diff(fk, axis=0), axis=1) / (dt * speed)
+    sp = np.maximum(np.append(sp, 0.0), np.insert(sp, 0, 0.0))  # both samples of a step
+    return np.where(sp > 1.0, 1.0 / np.maximum(sp, 1.0) ** 2, 1.0)
+
+
+def _tighten(
+    v_cap: np.ndarray,
+    accel_scale: np.ndarray,
+    v_space: np.ndarray,
+    s_samples: np.ndarray,
+    s_out: np.ndarray,
+    factor: np.ndarray,
+    reach_back: float,
+    reach_ahead: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Tighten the profile around the arc lengths whose output samples need ``factor < 1``.
+
+    Both the speed cap (for violations at a constant speed) and the acceleration the passes
+    may use (for violations on a ramp, which a lower cap alone only moves) are scaled by
+    ``factor`` on the samples that influence the offending output sample: those up to
+    ``reach_back`` behind it (the causal filter looks back) and ``reach_ahead`` in front.
+    """
+    kernel = compiled.kernel()
+    if kernel is not None:
+        cap, scale = np.empty(len(s_samples)), np.empty(len(s_samples))
+        kernel.tighten(
+            *(np.ascontiguousarray(a, dtype=float) for a in (v_cap, accel_scale, v_space)),
+            *(np.ascontiguousarray(a, dtype=float) for a in (s_samples, s_out, factor)),
+            float(reach_back),
+            float(reach_ahead),
+            cap,
+            scale,
+        )
+        return cap, scale
+    need = np.ones(len(s_samples))
+    bad = np.flatnonzero(factor < 1.0)
+    lo = np.searchsorted(s_samples, s_out[bad] - reach_back, side="left")
+    hi = np.searchsorted(s_samples, s_out[bad] + reach_ahead, side="right")
+    for j, a, b in zip(bad, lo, hi, strict=True):
+        need[a:b] = np.minimum(need[a:b], factor[j])
+    hit = need < 1.0
+    x_cap = v_cap**2
+    x_cap[hit] = np.minimum(x_cap[hit], v_space[hit] ** 2 * need[hit] * 0.99)
+    scale = accel_scale.copy()
+    scale[hit] *= need[hit] * 0.99
+    return np.sqrt(x_cap), scale
+
+
+def _hold_end_speeds(
+    s: np.ndarray,
+    v_cap: np.ndarray,
+    ends: tuple[float, float],
+    dt: float,
+    window: int,
+    half_width: int,
+    ds: float,
+) -> np.ndarray:
+    """Cap the speed at the entry (exit) speed near a moving end, so that it is constant there.
+
+    Over the first (last) ``window + 2`` output periods plus the space filter's reach, the
+    profile then runs at exactly the end speed, and the filters leave it so: the output
+    starts (ends) at that speed, with zero acceleration. Where the cap is already lower the
+    path cannot be entered (left) at that speed; :func:`plan_joint_path` reports it.
+    """
+    cap = v_cap.copy()
+    for value, at_start in ((ends[0], True), (ends[1], False)):
+        if value <= 0:
+            continue
+        reach = value * dt * (window + 2) + 2 * (half_width + 1) * ds
+        near = s <= s[0] + reach if at_start else s >= s[-1] - reach
+        cap[near] = np.minimum(cap[near], value)
+    return cap
+
+
+# ---------------------------------------------------------------------- plan
+def plan_joint_path(
+    robot: Robot,
+    path: CartesianPath,
+    joint_path: JointPath,
+    limits: Limits,
+    settings: PlannerSettings | None = None,
+    timings: dict[str, float] | None = None,
+    *,
+    entry_speed: float = 0.0,
+    exit_speed: float = 0.0,
+) -> Plan:
+    """Stages 2-6 and the verification on an already solved joint path.
+
+    ``entry_speed`` and ``exit_speed`` [m/s] are the TCP speeds at the path's start and end
+    (0: at rest), for paths that join others without a stop; see :func:`plan`. The stages run
+    compiled where ``settings.ik.backend`` says so (:mod:`sprayplan.kernels.compiled`; same bits).
+    """
+    settings = settings or PlannerSettings()
+    timings = {} if timings is None else timings
+    with compiled.use(settings.ik.backend, len(joint_path.s)):
+        return _plan_joint_path(
+            robot, path, joint_path, limits, settings, timings, (entry_speed, exit_speed)
+        )
+
+
+def _plan_joint_path(
+    robot: Robot,
+    path: CartesianPath,
+    joint_path: JointPath,
+    limits: Limits,
+    settings: PlannerSettings,
+    timings: dict[str, float],
+    ends_given: tuple[float, float],
+) -> Plan:
+    """:func:`plan_joint_path` within its choice of kernels."""
+    entry_speed, exit_speed = ends_given
+    s = joint_path.s
+    ends = (float(entry_speed), float(exit_speed))
+    for name, value in zip(("entry_speed", "exit_speed"), ends, strict=True):
+        if not (np.isfinite(value) and 0.0 <= value <= limits.speed):
+            raise ScenarioError(name, value, f"must be in [0, {limits.speed:g}] m/s (the speed)")
+    if any(ends) and settings.method is Method.LOOKAHEAD_PAPER:
+        raise ScenarioError(
+            "method", settings.method.value, "the paper's rule plans rest-to-rest paths only"
+        )
+    if len(s) < 3:
+        raise PlanningError("the path needs at least 3 samples; use a shorter sample_time")
+    with _timed(timings, "limits"):
+        spline = joint_spline(joint_path)
+        # T of Eqs. 2-4 from the actual step (shorter than speed * sample_time on tiny paths)
+        sample_time = min(settings.sample_time, float(s[1] - s[0]) / limits.speed)
+        a_plan = limits.joint_acceleration * settings.margin
+        # without a jerk limit, the path's own jerk is held to what the time filter gives a
+        # full acceleration reversal, 2 qdd_lim / time_window: the jerk stays bounded
+        jerk_level = (
+            limits.joint_jerk * settings.margin
+            if limits.joint_jerk is not None
+            else 2.0 * a_plan / settings.time_window
+        )
+        lim = speed_limits(joint_path, spline, limits, sample_time, settings.margin, jerk_level)
+        sig = lookahead.significant_points(lim.v_eq4, settings.significant_spacing)
+
+    dt = settings.output_dt
+    jerk = None if limits.joint_jerk is None else limits.joint_jerk * settings.margin
+    window = filters.jerk_window(a_plan, jerk, dt, int(np.ceil(settings.time_window / dt)))
+    ds = float(np.median(np.diff(s)))
+    reach_ahead = (settings.space_half_width + 2) * ds + 2 * dt * limits.speed
+
+    v_cap = lim.v_cap.copy()
+    if any(ends):
+        window += 1 - window % 2  # odd: the filter's delay is a whole number of samples
+        v_cap = _hold_end_speeds(s, v_cap, ends, dt, window, settings.space_half_width, ds)
+    accel_scale = np.ones(len(s))
+    kernel = compiled.kernel()
+    bounds = None  # the compiled passes' bounds at full acceleration, for every round
+    if kernel is not None and settings.method is Method.LOOKAHEAD:
+        s = np.ascontiguousarray(s, dtype=float)
+        a_plan = np.ascontiguousarray(a_plan, dtype=float)
+        bounds = tuple(np.empty(lim.dq.shape) for _ in range(6))
+        kernel.pass_bounds(s, lim.dq, lim.ddq, a_plan, lookahead.TINY, *bounds)
+    for name in ("passes", "space_filter", "time", "output", "check"):
+        timings.setdefault(name, 0.0)
+    refinements = widenings = 0
+    jerk_excess = np.inf  # worst jerk ratio - 1 of the previous round
+    jerk_boost = 1.0  # exponent multiplier of the jerk tightening, raised when it stalls
+    while True:
+        with _timed(timings, "passes"):
+            if bounds is not None:  # the same passes, compiled, in one call
+                v_pass = np.empty(len(s))
+                kernel.plan_passes(
+                    s, v_cap, accel_scale, lim.v_accel, *bounds, a_plan,
+                    ends[0] ** 2, ends[1] ** 2, lookahead.TINY, v_pass,
+                )  # fmt: skip
+            else:
+                # a lowered acceleration also lowers the constant-speed limits that depend on it
+                v_eff = np.minimum(v_cap, np.sqrt(accel_scale) * lim.v_accel)
+                v_pass = lookahead_profile(
+                    s,
+                    v_eff,
+                    lim,
+                    joint_path,
+                    a_plan * accel_scale[:, None],
+                    settings.method,
+                    settings.paper_repeats,
+                    *ends,
+                )
+        with _timed(timings, "space_filter"):
+            if kernel is not None:
+                v_space = np.empty(len(s))
+                kernel.space_filter_capped(v_pass, settings.space_half_width, lim.v_cap, v_space)
+            else:
+                v_space = np.minimum(space_filter(v_pass, settings.space_half_width), lim.v_cap)
+            _check_moving(s, v_space, limits.speed, joint_path)
+        with _timed(timings, "time"):
+            t_out, s_out, v_out = time_profile(s, v_space, dt, window, *ends)
+        with _timed(timings, "output"):
+            s_clip = np.clip(s_out, 0.0, path.length)
+            q_out = spline(s_clip) if kernel is None else _spline_values(kernel, spline, s_clip)
+            factor, jerk_ratio, derivatives = _required_scale(q_out, v_out, dt, limits, jerk_boost)
+        tcp_out = None
+        if factor.min() >= 1.0:
+            # last, the TCP speed as forward kinematics of the output joints measures it
+            with _timed(timings, "check"):
+                tcp_out = tcp_positions(robot, q_out, settings.ik.backend)  # same bits
+                factor = _tcp_speed_scale(tcp_out, dt, limits.speed)
+            if factor.min() >= 1.0:
+                break
+        refinements += 1
+        if refinements > settings.max_refinements:
+            worst = 1.0 / float(factor.min())
+            raise PlanningError(
+                f"could not meet every limit after {settings.max_refinements} refinements "
+                f"(worst remaining ratio {worst:.4f} at t = {t_out[int(np.argmin(factor))]:.3f} s)"
+            )
+        # the causal filter looks back over its window
+        reach_back = (settings.space_half_width + 2) * ds + (window + 2) * dt * limits.speed
+        v_cap, accel_scale = _tighten(
+            v_cap, accel_scale, v_space, s, s_out, factor, reach_back, reach_ahead
+        )
+        stalled = jerk_ratio > 1.0 and (jerk_ratio - 1.0) > 0.7 * jerk_excess
+        jerk_excess = max(jerk_ratio - 1.0, 0.0)
+        if stalled and jerk_excess < 0.02 and jerk_boost < 16:
+            # a small excess that the local slow-down barely moves: tighten harder there
+            # (twice the exponent a round) rather than smooth the whole profile more
+            jerk_boost *= 2.0
+        elif stalled and refinements >= 5 and widenings < 4:
+            # a jerk that local slow-downs only move along the path (its excess no longer
+            # shrinks): smooth more (not sooner or more often: a wider filter also lifts the
+            # dips of the profile; while the excess halves a round, as at 1 ms, it would only
+            # cost time)
+            window = int(np.ceil(window * 1.2))
+            window += (1 - window % 2) if any(ends) else 0
+            widenings += 1
+    for name, value, got in zip(("entry", "exit"), ends, (v_pass[0], v_pass[-1]), strict=True):
+        # (the speed cap sits a hair, 1e-6, below the desired speed: an end at full speed
+        # runs at that cap)
+        if value > 0 and abs(got - value) > 2e-6 * value:
+            raise PlanningError(
+                f"the path cannot be {'entered' if name == 'entry' else 'left'} at "
+                f"{value:g} m/s: the joints allow at most {got:.4g} m/s there"
+            )
+    with _timed(timings, "output"):
+        traj = build_trajectory(robot, path, spline, t_out, s_out, v_out, dt, q_out, derivatives)
+    with _timed(timings, "check"):
+        check = traj.check(limits, robot, tcp_positions=tcp_out)
+    stages = SpeedStages(s, lim.v_eq4, v_cap, v_pass, v_space, t_out, v_out, sig)
+    return Plan(
+        traj, joint_path, limits, stages, check, timings, refinements, settings.method.value
+    )
+
+
+def solve_joint_path(
+    robot: Robot,
+    path: CartesianPath,
+    limits: Limits,
+    settings: PlannerSettings,
+    seed_q: np.ndarray | None = None,
+    progress: Callable[[str, float], None] | None = None,
+    timings: dict[str, float] | None = None,
+) -> JointPath:
+    """Stage 1: the samples of Eq. 1 and the IK along them, refined where needed.
+
+    A path shorter than four steps gets four shorter ones (a rest-to-rest motion needs
+    interior samples). Times go to ``timings["sampling"]`` and ``timings["ik"]``.
+    """
+    timings = {} if timings is None else timings
+    with compiled.use(settings.ik.backend):  # the path's arc length
+        with _timed(timings, "sampling"):
+            ds = min(limits.speed * settings.sample_time, path.length / 4)
+            samples = path.sample(ds)
+        ik_progress = (
+            None if progress is None else (lambda done, total: progress("ik", done / total))
+        )
+        with _timed(timings, "ik"):
+            joint_path = solve_path(robot, path, samples, seed_q, settings.ik, ik_progress)
+            joint_path = refine_joint_path(robot, path, joint_path, settings=settings.ik)
+    return joint_path
+
+
+def plan(
+    robot: Robot,
+    path: CartesianPath,
+    limits: Limits,
+    settings: PlannerSettings | None = None,
+    seed_q: np.ndarray | None = None,
+    progress: Callable[[str, float], None] | None = None,
+    *,
+    entry_speed: float = 0.0,
+    exit_speed: float = 0.0,
+) -> Plan:
+    """Plan the trajectory of ``robot`` along ``path`` within ``limits``.
+
+    Args:
+        robot: the robot (its TCP frame is the gun tip).
+        path: the TCP path.
+        limits: TCP speed and joint limits.
+        settings: planner settings; the defaults if ``None``.
+        seed_q: (n,) IK seed for the first sample [rad]; the robot's home if ``None``.
+        progress: optional callback ``progress(stage, fraction_done)``.
+        entry_speed: TCP speed at the path's start [m/s], 0 (at rest) to ``limits.speed``:
+            the trajectory starts there at this speed with zero acceleration, to continue a
+            motion that arrives at it; the speed is held over the first ``time_window`` or
+            so (the filters need the stretch).
+        exit_speed: the same at the path's end.
+
+    Returns:
+        The verified plan.
+
+    Raises:
+        IKError: a path sample cannot be reached on one configuration branch.
+        PlanningError: the limits could not all be met.
+    """
+    settings = settings or PlannerSettings()
+    if limits.n_joints != robot.n_joints:
+        raise ScenarioError(
+            "limits",
+            limits.n_joints,
+            f"has {limits.n_joints} joints, robot {robot.name} has {robot.n_joints}",
+        )
+    timings: dict[str, float] = {}
+    joint_path = solve_joint_path(robot, path, limits, settings, seed_q, progress, timings)
+    if progress is not None:
+        progress("profile", 0.0)
+    result = plan_joint_path(
+        robot,
+        path,
+        joint_path,
+        limits,
+        settings,
+        timings,
+        entry_speed=entry_speed,
+        exit_speed=exit_speed,
+    )
+    if progress is not None:
+        progress("profile", 1.0)
+    return result

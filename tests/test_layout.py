@@ -1,0 +1,42 @@
+"""The house's rules, from the imports of the source (tools/import_map.py)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+spec = importlib.util.spec_from_file_location("import_map", ROOT / "tools" / "import_map.py")
+import_map = importlib.util.module_from_spec(spec)
+sys.modules["import_map"] = import_map
+spec.loader.exec_module(import_map)
+
+
+def test_no_cycle_and_no_room_imports_a_higher_floor():
+    assert import_map.problems() == []
+
+
+def test_the_check_catches_an_upward_import_and_a_cycle():
+    g = import_map.graph()
+    g["sprayplan.kinematics.robot"] = g["sprayplan.kinematics.robot"] | {"sprayplan.planning.planner"}
+    found = import_map.problems(g)
+    assert any("room 'kinematics' may not import 'planning'" in line for line in found)
+    assert any(line.startswith("room cycle") for line in found)
+
+
+def test_every_room_is_on_a_floor_and_the_top_level_is_small():
+    rooms = {import_map.room(m) for m in import_map.graph()}
+    floors = {name for floor in import_map.FLOORS for name in floor}
+    assert rooms <= floors
+    top = [p for p in (ROOT / "src" / "sprayplan").glob("*.py")]
+    assert len(top) - 1 <= 8, sorted(p.name for p in top)  # besides __init__.py
+
+
+def test_public_api_keeps_its_names():
+    import sprayplan
+
+    for name in ("plan", "plan_with", "plan_scenario", "load_scenario", "Robot", "CartesianPath",
+                 "Limits", "Trajectory", "Plan", "PlannerSettings", "SprayPlanError",
+                 "ScenarioError", "IKError", "PlanningError", "LimitViolation"):
+        assert name in sprayplan.__all__ and hasattr(sprayplan, name), name
