@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import signal
 import subprocess
 import sys
@@ -206,3 +207,30 @@ def test_sigint_while_planning(tmp_path):
     assert "interrupted" in stderr and "Traceback" not in stderr
     assert stdout == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.yaml"]
+
+
+def test_plan_json_is_the_same_bytes_every_run(write_scenario, stroke_scenario, tmp_path):
+    """No wall time in --json unless --timings: two runs of one input write the same bytes."""
+    scenario = str(write_scenario(stroke_scenario))
+    first, second, timed = (tmp_path / f"{n}.json" for n in ("a", "b", "t"))
+    for js in (first, second):
+        assert main(["plan", scenario, "--json", str(js), "--quiet"]) == 0
+    assert first.read_bytes() == second.read_bytes()
+    assert b"timings_s" not in first.read_bytes()
+    assert main(["plan", scenario, "--json", str(timed), "--timings", "--quiet"]) == 0
+    doc = json.loads(timed.read_text())
+    assert set(doc) == set(json.loads(first.read_text())) | {"timings_s"}
+    assert doc["timings_s"] and all(v >= 0 for v in doc["timings_s"].values())
+
+
+def test_paint_json_is_the_same_bytes_every_run(tmp_path):
+    job = str(PAPER.parent.parent / "jobs" / "panel.yaml")
+    first, second, timed = (tmp_path / f"{n}.json" for n in ("a", "b", "t"))
+    for js in (first, second):
+        assert main(["paint", job, "--no-film", "--json", str(js), "--quiet"]) == 0
+    assert first.read_bytes() == second.read_bytes()
+    doc = json.loads(first.read_text())
+    assert "timings_s" not in doc and "planning_time_s" not in doc
+    assert main(["paint", job, "--no-film", "--json", str(timed), "--timings", "--quiet"]) == 0
+    timings = json.loads(timed.read_text())["timings_s"]
+    assert "program path" in timings and all(v >= 0 for v in timings.values())

@@ -129,6 +129,10 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"{_PROG}: warning: {_one_line(message)}", file=sys.stderr)
 
 
+#: Wall times differ between runs of the same input: --json leaves them out unless asked.
+_TIMINGS_HELP = "add the wall times per stage to --json (under 'timings_s'; not reproducible)"
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=_PROG,
@@ -150,6 +154,7 @@ def _parser() -> argparse.ArgumentParser:
         "--method", choices=METHODS, help="override the scenario's method (default: lookahead)"
     )
     pl.add_argument("--json", metavar="FILE", help="write the summary figures as JSON")
+    pl.add_argument("--timings", action="store_true", help=_TIMINGS_HELP)
     pl.add_argument(
         "--allow-violations",
         action="store_true",
@@ -174,6 +179,7 @@ def _parser() -> argparse.ArgumentParser:
     pa.add_argument("--format", choices=FORMATS, help="output format, whatever the extension")
     pa.add_argument("--report", metavar="DIR", help="write an HTML + PNG report here")
     pa.add_argument("--json", metavar="FILE", help="write the summary figures as JSON")
+    pa.add_argument("--timings", action="store_true", help=_TIMINGS_HELP)
     pa.add_argument("--map", metavar="FILE", help="write the film map (.npz: points, film_um)")
     pa.add_argument("--no-film", action="store_true", help="skip the film computation")
     pa.add_argument(
@@ -254,7 +260,8 @@ def _refuse_violation(result: Plan | Program, allow: bool) -> None:
     print(f"{_PROG}: warning: written although it breaks a limit: {violation}", file=sys.stderr)
 
 
-def _summary_json(plan: Plan) -> bytes:
+def _summary_json(plan: Plan, timings: bool = False) -> bytes:
+    """The plan's ``--json`` figures; the wall times (``timings_s``) only if ``timings``."""
     sm = plan.summary()
     doc = {
         "method": sm.method,
@@ -266,8 +273,9 @@ def _summary_json(plan: Plan) -> bytes:
         "refinements": sm.refinements,
         "worst": sm.worst,
         "worst_joint": sm.worst_joint,
-        "timings_s": sm.timings,
     }
+    if timings:
+        doc["timings_s"] = sm.timings
     return _json_bytes(doc)
 
 
@@ -283,7 +291,7 @@ def _cmd_plan(args: argparse.Namespace, progress: _Progress | None) -> int:
     if out is not None:
         write_trajectory(plan.trajectory, out, fmt)
     if js is not None:
-        summary = _summary_json(plan)
+        summary = _summary_json(plan, args.timings)
         write_output(js, lambda f: f.write(summary))
     if out is not None and str(out) == STDOUT:
         return 0  # the trajectory is the output: no summary mixed into it
@@ -398,7 +406,11 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
             gun_events=events,
         )
     if "json" in outputs:
-        doc = _json_bytes(result.to_dict())
+        figures = result.to_dict()
+        figures.pop("planning_time_s", None)  # a wall time: only with --timings
+        if args.timings:
+            figures["timings_s"] = dict(program.timings)
+        doc = _json_bytes(figures)
         write_output(outputs["json"], lambda f: f.write(doc))
     if "map" in outputs and result.film is not None:
         data = _map_bytes(result.film)
