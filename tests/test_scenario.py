@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -9,7 +11,7 @@ import yaml
 from conftest import PAPER
 from scipy.spatial.transform import Rotation
 
-from sprayplan.errors import ScenarioError
+from sprayplan.errors import RobotError, ScenarioError
 from sprayplan.kinematics.robots import urdf_text
 from sprayplan.planning.results import Method
 from sprayplan.scenario import check_timing, load_scenario, plan_scenario
@@ -230,3 +232,33 @@ def test_merge_keys_and_anchors_in_a_scenario(write_scenario):
     sc = load_scenario(write_scenario(text))
     np.testing.assert_array_equal(sc.path.positions[:, 1], [0.0, 0.2, 0.4])
     assert sc.limits.speed == 1.0
+
+
+# ------------------------------------------------------------- where a URDF is read from
+def _urdf_scenario(stroke_scenario: dict, robot: str) -> str:
+    return yaml.safe_dump({**stroke_scenario, "robot": robot, "tcp_frame": "gun_tip"})
+
+
+def test_scenario_from_a_stream_reads_its_urdf_from_the_current_directory(
+    tmp_path, monkeypatch, stroke_scenario
+):
+    """``sprayplan plan /dev/stdin``: a relative URDF is beside the user, not in /proc/<pid>/fd."""
+    (tmp_path / "arm.urdf").write_text(urdf_text("painter6"))
+    monkeypatch.chdir(tmp_path)
+    read, write = os.pipe()
+    with os.fdopen(write, "w") as stream:
+        stream.write(_urdf_scenario(stroke_scenario, "arm.urdf"))
+    try:
+        scenario = load_scenario(f"/dev/fd/{read}")
+    finally:
+        os.close(read)
+    assert scenario.robot.name == "arm" and scenario.robot.model.existFrame("gun_tip")
+
+
+def test_robot_path_that_is_a_directory_says_so(tmp_path, stroke_scenario):
+    (tmp_path / "arm.urdf").mkdir()
+    path = tmp_path / "scenario.yaml"
+    path.write_text(_urdf_scenario(stroke_scenario, "arm.urdf"))
+    with pytest.raises(RobotError, match="is a directory") as info:
+        load_scenario(path)
+    assert str(tmp_path / "arm.urdf") in str(info.value) and "not found" not in str(info.value)

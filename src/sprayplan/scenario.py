@@ -161,7 +161,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     rd.check_duplicate_keys(node, [])
     top = rd.mapping(data, [], _TOP_REQUIRED, _TOP_OPTIONAL)
 
-    robot, (seed_q,) = read_robot_and_positions(rd, top, source.resolve().parent, ("seed_q",))
+    robot, (seed_q,) = read_robot_and_positions(rd, top, relative_base(source), ("seed_q",))
     limits = read_limits(rd, top["limits"], robot)
     motor = read_motor(rd, top["motor"], robot) if top.get("motor") is not None else None
     sample_time, output_dt = read_timing(rd, top)
@@ -441,6 +441,20 @@ def read_robot_argument(name: str, tcp_frame: str | None = None) -> Robot:
         return read_robot(Reader(None), top, Path.cwd())
     except ScenarioError as exc:
         raise ScenarioError(fields.get(exc.field, exc.field), exc.value, exc.reason) from None
+
+
+def relative_base(source: Path) -> Path:
+    """The folder a document's relative paths (its URDF) are read against.
+
+    The document's own folder; the current directory for a stream (``/dev/stdin``, a pipe,
+    a ``/proc/<pid>/fd/`` entry), whose resolved "folder" is no place a user wrote a path for.
+    """
+    source = Path(source)
+    resolved = source.resolve()
+    stream = source.parts[:2] == ("/", "dev") or resolved.parts[:2] == ("/", "proc")
+    if stream or not resolved.is_file():
+        return Path.cwd()
+    return resolved.parent
 
 
 def read_robot(rd: Reader, top: dict[str, Any], base: Path) -> Robot:

@@ -21,7 +21,7 @@ from ..export import check_output_path
 from ..export.atomic import write_directory
 from ..kinematics.robots import BUILTINS
 from ..painting.job import is_job_file, load_job
-from ..scenario import load_scenario
+from ..scenario import load_scenario, relative_base
 from ..yamldoc import describe, read_document
 from .tasks import VARIANTS_DIR, Task, _one_line, _prepare_out_dir, _unique_names
 
@@ -258,7 +258,7 @@ def sweep_tasks(
         )
         for combo in combos
     )
-    base = src.resolve().parent
+    base = relative_base(src)
     texts: dict[str, bytes] = {}
     with tempfile.TemporaryDirectory(prefix="sprayplan-sweep-") as tmp:  # validated first
         for combo, name in zip(combos, names, strict=True):

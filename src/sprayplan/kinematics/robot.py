@@ -217,13 +217,15 @@ class Robot:
                 ``home``) or a mapping of name to position [rad or m].
 
         Raises:
-            RobotError: the file is missing, unreadable, a xacro file or not URDF that the
-                parser accepts (a ``<limit>`` without velocity, ...; the message names the
-                joint), the frame does not exist (the message lists the frames) or names a
+            RobotError: the file is missing, a directory, unreadable, a xacro file or not
+                URDF that the parser accepts (a ``<limit>`` without velocity, ...; the message
+                names the joint), the frame does not exist (the message lists the frames) or names a
                 link and a joint at different places, or the model is not a serial chain of
                 revolute or prismatic joints.
         """
         path = Path(path)
+        if path.is_dir():
+            raise RobotError(f"URDF path {path} is a directory, not a file")
         if not path.is_file():
             raise RobotError(f"URDF file not found: {path}")
         mimic = _check_urdf_text(path)
