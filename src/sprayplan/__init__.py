@@ -14,6 +14,7 @@ The public API is re-exported here: :func:`plan` (a robot, a path, limits), and
 __version__ = "0.1.0"
 
 from .errors import (
+    AcceptanceError,
     IKError,
     LimitViolation,
     OutputError,
@@ -54,5 +55,6 @@ __all__ = [
     "IKError",
     "PlanningError",
     "LimitViolation",
+    "AcceptanceError",
     "OutputError",
 ]

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, TextIO
 import numpy as np
 
 from . import __version__
-from .errors import LimitViolation, OutputError, SprayPlanError
+from .errors import AcceptanceError, LimitViolation, OutputError, SprayPlanError
 from .export import (
     FORMATS,
     STDOUT,
@@ -260,6 +260,16 @@ def _refuse_violation(result: Plan | Program, allow: bool) -> None:
     print(f"{_PROG}: warning: written although it breaks a limit: {violation}", file=sys.stderr)
 
 
+def _refuse_unacceptable(check, allow: bool) -> None:
+    """Run ``check``; its :class:`AcceptanceError` (exit 3) stands unless allowed."""
+    try:
+        check()
+    except AcceptanceError as exc:
+        if not allow:
+            raise
+        print(f"{_PROG}: warning: written although {exc.criterion} is missed: {exc}", file=sys.stderr)
+
+
 def _summary_json(plan: Plan, timings: bool = False) -> bytes:
     """The plan's ``--json`` figures; the wall times (``timings_s``) only if ``timings``."""
     sm = plan.summary()
@@ -384,7 +394,7 @@ def _outputs(args: argparse.Namespace, inputs: list[str]) -> dict[str, Path]:
 def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
     from .analysis.paint_report import write_paint_report
     from .painting.job import load_job
-    from .painting.paint import paint
+    from .painting.paint import check_spec, paint
 
     outputs = _outputs(args, [args.job])
     fmt = _format(args, outputs.get("out"))
@@ -396,6 +406,7 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
         progress.close()
     program = result.program
     _refuse_violation(program, args.allow_violations)
+    _refuse_unacceptable(lambda: check_spec(result), args.allow_violations)
     if "out" in outputs:
         events = [(e.time, e.state) for e in program.trigger]
         write_trajectory(
@@ -422,6 +433,8 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
     summary = program.summary()
     print(f"job {job.name}: {job.robot.name}, {summary.strokes} strokes")
     print(summary.table())
+    print()
+    print(result.settings_table())
     if result.film is not None:
         print()
         print(result.film.table())
@@ -618,6 +631,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"{_PROG}: error: output breaks a limit, nothing written: {_one_line(exc)}",
                 file=sys.stderr,
             )
+            return 3
+        except AcceptanceError as exc:
+            if progress is not None:
+                progress.close()
+            print(f"{_PROG}: error: nothing written: {_one_line(exc)}", file=sys.stderr)
             return 3
         except SprayPlanError as exc:
             if progress is not None:

@@ -15,6 +15,7 @@ __all__ = [
     "IKError",
     "PlanningError",
     "LimitViolation",
+    "AcceptanceError",
     "OutputError",
 ]
 
@@ -121,6 +122,26 @@ class LimitViolation(SprayPlanError):
             f"{limit_name} of {who} is {value:.6g}, limit {limit:.6g} "
             f"(ratio {value / limit:.4f}) at t = {time:.4f} s"
         )
+
+
+class AcceptanceError(SprayPlanError):
+    """A program was planned but misses what the job accepts it by (exit code 3).
+
+    The film spec, the coverage of the part or the clearance of the cell: the program holds
+    every joint limit, but it is not the program the job asks for, so nothing is written
+    (unless the command line says ``--allow-violations``).
+
+    Attributes:
+        criterion: what is missed: ``"spec"``, ``"coverage"`` or ``"clearance"``.
+        reached: the figure reached (a share, or a distance [m]).
+        required: the figure the job asks for.
+    """
+
+    def __init__(self, criterion: str, reached: float, required: float, message: str) -> None:
+        self.criterion = criterion
+        self.reached = reached
+        self.required = required
+        super().__init__(message)
 
 
 class OutputError(SprayPlanError, OSError):

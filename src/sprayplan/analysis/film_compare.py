@@ -20,9 +20,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..painting.film import FilmFigures, film_figures
+from ..painting.film import FilmFigures
 from ..painting.job import Job
-from ..painting.paint import Film, film_grid, ideal_film, trajectory_film
+from ..painting.paint import Film, film_grid, ideal_film, make_film, trajectory_film
 from ..painting.program import program_path, share_at_speed
 from ..scenario import Scenario
 from .compare import Comparison, run_compare
@@ -133,10 +133,10 @@ def compare_job(job: Job, progress: Callable[[str, float], None] | None = None) 
         tr = r.plan.trajectory
         on = prog.gun_on(tr.s)
         film = trajectory_film(job.robot, tr.q, on, tr.dt, job.spray, grid)
-        films[r.name] = Film(grid, film, film_figures(film, grid.weights))
+        films[r.name] = make_film(job, grid, film)
         at_speed[r.name] = share_at_speed(tr.s, tr.v, on, job.limits.speed)
     ideal_um = ideal_film(prog, job.limits.speed, job.settings.output_dt, job.spray, grid)
-    ideal = Film(grid, ideal_um, film_figures(ideal_um, grid.weights))
+    ideal = make_film(job, grid, ideal_um)
     if progress is not None:
         progress("done", 1.0)
     return JobComparison(job, comparison, films, at_speed, ideal)

@@ -30,6 +30,7 @@ Film fields of ``brush`` (:mod:`sprayplan.painting.film`): ``fan_depth`` [m],
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -51,9 +52,11 @@ from ..scenario import (
 from ..yamldoc import Reader, describe, read_document
 from .film import SprayPattern
 from .part import MeshPart, Panel
+from .pitch import StrokeLayout, plan_layout, speed_for_thickness
 from .program import Approach, GunTiming
 from .raster import RasterPath, join_strokes
-from .strokes import Brush, Raster, part_strokes
+from .spec import Spec
+from .strokes import Brush, Raster, across_extent, part_strokes
 
 __all__ = ["Job", "FilmGrid", "load_job", "is_job_file"]
 
@@ -72,9 +75,11 @@ _TOP_OPTIONAL = (
     "sample_time",
     "output_dt",
     "film",
+    "spec",
 )
-_BRUSH_REQUIRED = ("fan_width", "standoff", "overlap")
+_BRUSH_REQUIRED = ("fan_width", "standoff")
 _BRUSH_OPTIONAL = (
+    "overlap",
     "fan_depth",
     "beta_width",
     "beta_depth",
@@ -117,6 +122,14 @@ class Job:
         home_q: (n,) where the program starts and ends [rad or m] (the robot's home if not
             given).
         film: where the film is evaluated.
+        spec: the film the program is planned for, or ``None``.
+        layout: how the pitch and the outer strokes were chosen (``None``: the job fixed
+            ``brush.overlap``).
+        paint_speed: the TCP speed along the strokes [m/s]: ``limits.speed`` (the fastest
+            allowed), or, when the job gives the gun's flow (``brush.build_rate_um_s``) and a
+            spec, the speed that lays ``spec.thickness_um`` (at most ``limits.speed``).
+        flow_given: the job gives ``brush.build_rate_um_s`` (the planner then sets the
+            speed); otherwise the planner sets the build rate (calibrated on the part).
     """
 
     name: str
@@ -133,6 +146,17 @@ class Job:
     seed_q: np.ndarray | None
     home_q: np.ndarray | None
     film: FilmGrid
+    spec: Spec | None = None
+    layout: StrokeLayout | None = None
+    paint_speed: float | None = None
+    flow_given: bool = False
+
+    @property
+    def paint_limits(self) -> Limits:
+        """The limits the program is planned with: ``limits`` at :attr:`paint_speed`."""
+        if self.paint_speed is None or self.paint_speed == self.limits.speed:
+            return self.limits
+        return dataclasses.replace(self.limits, speed=self.paint_speed)
 
     def raster_path(self) -> RasterPath:
         """The joined strokes over the part."""
@@ -184,33 +208,81 @@ def _read_part(rd: Reader, value: object, base: Path) -> Panel | MeshPart:
     return MeshPart.load(base / Path(mesh).expanduser(), xyz, rpy, view)
 
 
-def _read_brush(rd: Reader, value: object, limits: Limits) -> tuple[Brush, SprayPattern]:
+def _read_spec(rd: Reader, value: object) -> Spec | None:
+    if value is None:
+        return None
+    s = rd.mapping(value, ["spec"], ("thickness_um",), ("tolerance", "coverage"))
+    kw = {}
+    for name, unit in (("tolerance", "-"), ("coverage", "-")):
+        if s.get(name) is not None:
+            kw[name] = rd.number(s[name], ["spec", name], unit, positive=False)
+    thickness = rd.number(s["thickness_um"], ["spec", "thickness_um"], "um")
+    return Spec(thickness, **kw)
+
+
+def _read_brush(
+    rd: Reader,
+    value: object,
+    limits: Limits,
+    spec: Spec | None,
+    part: Panel | MeshPart,
+    raster: Raster,
+) -> tuple[Brush, SprayPattern, Raster, StrokeLayout | None, float, bool]:
+    """The brush, the spray, the raster (with the layout), the layout, the speed, the flow.
+
+    The speed is the TCP speed along the strokes [m/s]; the flow is whether the job gives
+    ``brush.build_rate_um_s``.
+    """
     keys = ["brush"]
     b = rd.mapping(value, keys, _BRUSH_REQUIRED, _BRUSH_OPTIONAL)
     fan = rd.number(b["fan_width"], [*keys, "fan_width"], "m")
     standoff = rd.number(b["standoff"], [*keys, "standoff"], "m")
-    overlap = rd.number(b["overlap"], [*keys, "overlap"], "-", positive=False)
-    brush = Brush(fan, standoff, overlap)
-    if b.get("build_rate_um_s") is not None and b.get("target_thickness_um") is not None:
+    has_rate = b.get("build_rate_um_s") is not None
+    if has_rate and b.get("target_thickness_um") is not None:
         raise rd.fail(keys, value, "give build_rate_um_s or target_thickness_um, not both")
     fields: dict[str, Any] = {"fan_width": fan, "standoff": standoff}
     for name, unit in (("fan_depth", "m"), ("beta_width", "-"), ("beta_depth", "-")):
         x = _number(rd, b, keys, name, unit)
         if x is not None:
             fields[name] = x
+    shape = SprayPattern(**fields)  # the profile: what the pitch is chosen for
     target = _number(rd, b, keys, "target_thickness_um", "um")
+    if spec is not None:
+        if target is not None and not math.isclose(target, spec.thickness_um, rel_tol=1e-9):
+            raise rd.fail(
+                [*keys, "target_thickness_um"],
+                b["target_thickness_um"],
+                f"differs from spec.thickness_um ({spec.thickness_um:g} um); give one of them",
+            )
+        target = None if has_rate else spec.thickness_um
+    layout = None
+    if b.get("overlap") is not None:
+        overlap = rd.number(b["overlap"], [*keys, "overlap"], "-", positive=False)
+    else:  # the planner chooses the pitch (and, for a spec, the outer strokes)
+        extent = across_extent(part, raster)
+        layout = plan_layout(
+            shape, extent, spec, fixed_edge=raster.edge_offset is not None
+        )
+        overlap = layout.overlap
+        if layout.edge_offset is not None:
+            raster = dataclasses.replace(raster, edge_offset=layout.edge_offset)
+    brush = Brush(fan, standoff, overlap)
+    speed = limits.speed
     if target is not None:
         spray = SprayPattern.for_target_thickness(target, limits.speed, brush.pitch, **fields)
     else:
         rate = _number(rd, b, keys, "build_rate_um_s", "um/s")
         spray = SprayPattern(**fields, **({} if rate is None else {"build_rate_um_s": rate}))
-    return brush, spray
+        if spec is not None:  # the flow is given: the speed lays the thickness
+            speed = speed_for_thickness(spray, brush.pitch, spec.thickness_um)
+            speed = min(speed, limits.speed)
+    return brush, spray, raster, layout, speed, has_rate
 
 
 def _read_raster(rd: Reader, value: object) -> Raster:
     if value is None:
         return Raster()
-    r = rd.mapping(value, ["raster"], (), ("direction", "overspray"))
+    r = rd.mapping(value, ["raster"], (), ("direction", "overspray", "edge_offset"))
     direction: Any = "horizontal"
     if r.get("direction") is not None:
         d = r["direction"]
@@ -225,7 +297,8 @@ def _read_raster(rd: Reader, value: object) -> Raster:
                 f"must be horizontal, vertical or [x, y, z], got {describe(d)}",
             )
     overspray = _number(rd, r, ["raster"], "overspray", "m", positive=False)
-    return Raster(direction, 0.10 if overspray is None else overspray)
+    edge = _number(rd, r, ["raster"], "edge_offset", "m", positive=False)
+    return Raster(direction, 0.10 if overspray is None else overspray, edge)
 
 
 def _read_settings(rd: Reader, value: object, cls: type, block: str, names: tuple) -> Any:
@@ -265,8 +338,11 @@ def load_job(path: str | os.PathLike[str]) -> Job:
     limits = read_limits(rd, top["limits"], robot)
     sample_time, output_dt = read_timing(rd, top)
     part = _read_part(rd, top["part"], base)
-    brush, spray = _read_brush(rd, top["brush"], limits)
     raster = _read_raster(rd, top.get("raster"))
+    spec = _read_spec(rd, top.get("spec"))
+    brush, spray, raster, layout, paint_speed, flow_given = _read_brush(
+        rd, top["brush"], limits, spec, part, raster
+    )
     gun = _read_settings(rd, top.get("gun"), GunTiming, "gun", ("on_delay", "off_delay"))
     approach = _read_settings(
         rd, top.get("approach"), Approach, "approach", ("clearance", "lead_in", "blend_radius")
@@ -275,7 +351,7 @@ def load_job(path: str | os.PathLike[str]) -> Job:
     if not (math.isfinite(film.spacing) and film.spacing > 0):
         raise rd.fail(["film", "spacing"], film.spacing, "must be > 0 [m]")
     # the timing checks want a path length: the shortest stroke is a safe stand-in
-    check_timing(rd, brush.fan_width, limits.speed, sample_time, output_dt)
+    check_timing(rd, brush.fan_width, paint_speed, sample_time, output_dt)
     job = Job(
         name=source.stem,
         source=source,
@@ -291,6 +367,10 @@ def load_job(path: str | os.PathLike[str]) -> Job:
         seed_q=seed_q,
         home_q=home_q,
         film=film,
+        spec=spec,
+        layout=layout,
+        paint_speed=paint_speed,
+        flow_given=flow_given,
     )
     # lay the strokes now: a fan wider than the part, a sliver-only mesh or a direction
     # along the normal is a job error, reported before any planning

@@ -1,31 +1,47 @@
 """The painting job end to end: a job in, a planned program and the film it lays down out.
 
 :func:`paint` is the second job of the product beside :func:`sprayplan.plan`: strokes over the
-part (:mod:`.strokes`), joined by U-turns (:mod:`.raster`), the whole program planned (:mod:`.program`), and, when asked, the
-film (:mod:`.film`) computed from what the robot does: forward kinematics of the output
-joints gives the gun's pose at every output sample, the ``gun`` column says when paint
-leaves it. The same :func:`trajectory_film` serves any trajectory file (``sprayplan film``).
+part (:mod:`.strokes`), joined by U-turns (:mod:`.raster`), the whole program planned
+(:mod:`.program`), and, when asked, the film (:mod:`.film`) computed from what the robot
+does: forward kinematics of the output joints gives the gun's pose at every output sample,
+the ``gun`` column says when paint leaves it. The same :func:`trajectory_film` serves any trajectory file (``sprayplan film``).
 
 The reference beside the film is the *ideal gun*: the same program path, run at exactly the
 set speed everywhere, the gun on over the same spans. The difference between the two is the
 timing's effect alone; the ideal gun's own non-uniformity is the path's pattern (the pitch,
 the overlap, the edges).
+
+The film is computed over the whole part, edges included (:func:`film_grid`). The classic
+figures (``film_mean_um``, ``film_cv``, ``film_within_10pct``, ...) are taken inside the edge
+margin (``film.margin``, by default half the fan width from the outline); the spec figures
+(:mod:`.spec`: ``spec_share``, ``film_p05_um``, ...) over the whole part, and
+``edge_spec_share`` over the band within half the fan width of the outline.
+
+With a spec the film is what the program is planned for (:func:`paint`): the pitch and
+the outer strokes come from the fan's profile (:func:`~.pitch.plan_layout`, at job load),
+and the film's mean inside the margin is calibrated on the part itself, which the plane's
+closed form misses on a curved part: the gun's build rate is scaled to the thickness (the
+film is linear in it), or, when the job fixes the flow, the painting speed is re-planned
+(the film goes as one over the speed) until the mean is within 1 %.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from ..errors import AcceptanceError
 from ..kinematics.robot import Robot
 from .film import FilmFigures, SprayPattern, deposit, film_figures
 from .job import Job
 from .part import SurfaceGrid
 from .program import Program, ProgramPath, plan_program
 from .raster import join_strokes
+from .spec import SpecFigures, boundary_distance, spec_figures, spec_shortfall_message
 from .strokes import part_strokes
 
 __all__ = [
@@ -37,6 +53,8 @@ __all__ = [
     "trajectory_film",
     "ideal_film",
     "film_for_job",
+    "make_film",
+    "check_spec",
 ]
 
 Progress = Callable[[str, float], None]
@@ -47,12 +65,16 @@ class Film:
     """The film over a part.
 
     Attributes:
-        grid: the surface points it is evaluated at (inside the edge margin).
+        grid: the surface points it is evaluated at: the whole part.
         film_um: (P,) film thickness of the trajectory [µm].
-        figures: its figures.
+        figures: its figures inside the edge margin (``interior``).
         ideal_um: (P,) film of the ideal constant-speed gun on the same path [µm] (``None``
             when there is no path to run it on, e.g. a bare trajectory file).
-        ideal: the ideal gun's figures, or ``None``.
+        ideal: the ideal gun's figures inside the margin, or ``None``.
+        interior: (P,) bool, the points inside the edge margin; ``None``: all.
+        edge: (P,) bool, the points within half the fan width of the outline; ``None``: none.
+        spec: the spec figures over the whole part, or ``None`` without a spec.
+        ideal_spec: the ideal gun's spec figures, or ``None``.
     """
 
     grid: SurfaceGrid
@@ -60,6 +82,10 @@ class Film:
     figures: FilmFigures
     ideal_um: np.ndarray | None = None
     ideal: FilmFigures | None = None
+    interior: np.ndarray | None = None
+    edge: np.ndarray | None = None
+    spec: SpecFigures | None = None
+    ideal_spec: SpecFigures | None = None
 
     def table(self) -> str:
         """Film figures beside the ideal gun's, as a plain-text table."""
@@ -87,7 +113,34 @@ class Film:
                 a_txt = format(a, fmt)
                 b_txt = "" if b is None else format(b, fmt)
             lines.append(f"{label:<32}{a_txt:>12}{b_txt:>12}")
-        lines.append(f"({len(self.grid)} surface points, {self.grid.area:.3f} m^2)")
+        inside = len(self.grid) if self.interior is None else int(self.interior.sum())
+        area = self.grid.area if self.interior is None else self.grid.weights[self.interior].sum()
+        lines.append(f"({inside} surface points, {area:.3f} m^2)")
+        if self.spec is not None:
+            s, i_s = self.spec, self.ideal_spec
+            lines.append("")
+            lines.append(
+                f"{'film over the whole part':<32}{'trajectory':>12}"
+                + (f"{'ideal gun':>12}" if i_s is not None else "")
+            )
+            for label, key, fmt in (
+                ("share in the spec's band [%]", "spec_share", "pct"),
+                ("  in the edge band [%]", "edge_spec_share", "pct"),
+                ("p05 / p95 [um]", None, ""),
+                ("mean [um]", "mean_um", ".2f"),
+            ):
+                cells = []
+                for fig in (s, i_s):
+                    if fig is None:
+                        continue
+                    if key is None:
+                        cells.append(f"{fig.film_p05_um:.1f} / {fig.film_p95_um:.1f}")
+                    elif fmt == "pct":
+                        cells.append(f"{100 * getattr(fig, key):.1f}")
+                    else:
+                        cells.append(format(getattr(fig, key), fmt))
+                lines.append(f"{label:<32}" + "".join(f"{c:>12}" for c in cells))
+            lines.append(f"({len(self.grid)} surface points, {self.grid.area:.3f} m^2)")
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, float]:
@@ -95,6 +148,10 @@ class Film:
         out = dict(self.figures.to_dict())
         if self.ideal is not None:
             out.update({f"ideal_{k}": v for k, v in self.ideal.to_dict().items()})
+        if self.spec is not None:
+            out.update(self.spec.to_dict())
+        if self.ideal_spec is not None:
+            out.update({f"ideal_{k}": v for k, v in self.ideal_spec.to_dict().items()})
         return out
 
 
@@ -103,22 +160,57 @@ class PaintResult:
     """A planned job: the program, and its film when computed.
 
     Attributes:
-        job: the job.
+        job: the job as planned: its spray's build rate and its paint speed are those the
+            program was planned and its film computed with (calibrated on the part when the
+            job has a spec).
         program: the planned program.
         film: the film, or ``None`` if not computed.
+        transfer: share of the paint leaving the gun that lands on the part (``None``
+            without the film).
     """
 
     job: Job
     program: Program
     film: Film | None = None
+    transfer: float | None = None
 
     def to_dict(self) -> dict[str, object]:
-        """The ``--json`` document: program figures, then film figures."""
-        doc = {"job": self.job.name, "robot": self.job.robot.name}
+        """The ``--json`` document: program figures, the gun's settings, film figures."""
+        doc: dict[str, object] = {"job": self.job.name, "robot": self.job.robot.name}
         doc.update(self.program.summary().to_dict())
+        doc["paint_speed_m_s"] = self.job.paint_limits.speed
+        doc["build_rate_um_s"] = self.job.spray.build_rate_um_s
+        doc["overlap"] = self.job.brush.overlap
+        if self.job.layout is not None:
+            doc["ripple_cv"] = self.job.layout.ripple_cv
+        if self.transfer is not None:
+            doc["transfer_efficiency"] = self.transfer
         if self.film is not None:
             doc.update(self.film.to_dict())
         return doc
+
+    def settings_table(self) -> str:
+        """What the planner chose for the film: pitch, outer strokes, speed, build rate."""
+        job, lines = self.job, []
+        lay = job.layout
+        if lay is not None:
+            how = "chosen from the fan's profile"
+            lines.append(
+                f"overlap {job.brush.overlap:.3f} ({how}: pitch {lay.pitch_m * 1000:.1f} mm, "
+                f"ripple CV {lay.ripple_cv:.4f}, {lay.n_strokes} strokes)"
+            )
+            if lay.edge_offset is not None:
+                lines.append(
+                    f"outer strokes {lay.edge_offset * 1000:+.1f} mm beyond the part's edges"
+                )
+        flow = "given" if job.flow_given else "set on the gun's flow controller"
+        lines.append(
+            f"paint speed {job.paint_limits.speed:.4g} m/s, build rate "
+            f"{job.spray.build_rate_um_s:.4g} um/s ({flow})"
+        )
+        if self.transfer is not None:
+            lines.append(f"transfer to the part {100 * self.transfer:.1f} % of the paint sprayed")
+        return "\n".join(lines)
 
 
 def gun_poses(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -143,9 +235,62 @@ def gun_poses(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def film_grid(job: Job) -> SurfaceGrid:
-    """The job's surface points for film figures: ``film.spacing`` apart, inside the margin."""
+    """The job's surface points for the film: ``film.spacing`` apart over the whole part."""
+    return job.part.surface_grid(job.film.spacing, 0.0)
+
+
+def make_film(job: Job, grid: SurfaceGrid, film_um: np.ndarray, ideal_um=None) -> Film:
+    """The film over the job's grid with its figures: inside the margin, and for the spec.
+
+    Args:
+        job: the job (its part, fan width, ``film.margin`` and spec).
+        grid: from :func:`film_grid`.
+        film_um: (P,) the trajectory's film [µm].
+        ideal_um: (P,) the ideal gun's film [µm], or ``None``.
+    """
+    dist = boundary_distance(job.part, grid, job.film.spacing)
     margin = job.brush.fan_width / 2 if job.film.margin is None else job.film.margin
-    return job.part.surface_grid(job.film.spacing, margin)
+    interior = dist >= margin
+    if not interior.any():
+        interior = np.ones(len(grid), dtype=bool)
+    edge = dist < job.brush.fan_width / 2
+    w = grid.weights
+
+    def figures(f):
+        return None if f is None else film_figures(f[interior], w[interior])
+
+    def spec(f):
+        if f is None or job.spec is None:
+            return None
+        return spec_figures(f, w, edge, job.spec)
+
+    return Film(
+        grid,
+        film_um,
+        figures(film_um),
+        ideal_um,
+        figures(ideal_um),
+        interior,
+        edge,
+        spec(film_um),
+        spec(ideal_um),
+    )
+
+
+def check_spec(result: PaintResult) -> None:
+    """Raise :class:`AcceptanceError` (exit 3) when the film misses the job's spec.
+
+    The message says what was reached and what limits it, in one line.
+    """
+    film, spec = result.film, result.job.spec
+    if film is None or spec is None or film.spec is None or film.spec.spec_met:
+        return
+    raise AcceptanceError(
+        "spec",
+        film.spec.spec_share,
+        spec.coverage,
+        spec_shortfall_message(film.spec, spec),
+    )
 
 
 def trajectory_film(
@@ -199,32 +344,23 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
     Args:
         job: from :func:`~sprayplan.painting.job.load_job`.
         progress: optional callback ``progress(stage, fraction_done)``.
-        with_film: compute the film and its ideal-gun reference.
+        with_film: compute the film and its ideal-gun reference (and, for a spec, calibrate
+            the build rate or the speed on the part).
 
     Returns:
-        The program (every limit checked on its output) and its film.
+        The program (every limit checked on its output), its film, and the job as planned.
 
     Raises:
         ScenarioError: the strokes cannot be laid over the part.
         IKError: a program point cannot be reached.
         PlanningError: the limits cannot all be met.
     """
-    # The chain, one stage per module: part -> strokes -> raster -> program -> film.
+    # The chain, one stage per module: part -> strokes -> raster -> program -> film -> spec.
     if progress is not None:
         progress("tool path", 0.0)
     strokes = part_strokes(job.part, job.brush, job.raster)  # .strokes: planners per part
     raster = join_strokes(strokes, job.brush)  # .raster: U-turns, one pose sequence
-    program = plan_program(  # .program: approach, the look-ahead, retract, gun events
-        job.robot,
-        raster,
-        job.limits,
-        job.settings,
-        home_q=job.home_q,
-        seed_q=job.seed_q if job.seed_q is not None else job.home_q,
-        approach=job.approach,
-        gun=job.gun,
-        progress=progress,
-    )
+    program = _program(job, raster, progress)  # .program: approach, look-ahead, retract
     if not with_film:
         return PaintResult(job, program)
     grid = film_grid(job)  # .part: the surface points the film is computed on
@@ -233,19 +369,55 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
         if progress is not None:
             progress("film", done / max(total, 1))
 
+    def run_film(job: Job, program: Program) -> np.ndarray:
+        tr = program.trajectory
+        return trajectory_film(job.robot, tr.q, program.gun, tr.dt, job.spray, grid, film_progress)
+
+    film = run_film(job, program)  # .film: the deposition model
+    if job.spec is not None:  # .spec: calibrated on the part itself
+        target = job.spec.thickness_um
+        interior = make_film(job, grid, film).interior
+        mean = float(np.average(film[interior], weights=grid.weights[interior]))
+        if not job.flow_given:  # the film is linear in the build rate: exact
+            scale = target / mean
+            spray = dataclasses.replace(
+                job.spray, build_rate_um_s=job.spray.build_rate_um_s * scale
+            )
+            job, film = dataclasses.replace(job, spray=spray), film * scale
+        else:  # the film goes as 1 / speed: re-plan at the corrected speed
+            for _ in range(3):
+                if abs(mean / target - 1.0) <= 0.01:
+                    break
+                speed = min(job.limits.speed, job.paint_limits.speed * mean / target)
+                if speed == job.paint_limits.speed:
+                    break  # at the speed cap: the flow is too high for it
+                job = dataclasses.replace(job, paint_speed=speed)
+                program = _program(job, raster, progress)
+                film = run_film(job, program)
+                mean = float(np.average(film[interior], weights=grid.weights[interior]))
     tr = program.trajectory
-    film = trajectory_film(job.robot, tr.q, program.gun, tr.dt, job.spray, grid, film_progress)
-    ideal = ideal_film(program.program_path, job.limits.speed, tr.dt, job.spray, grid)
-    weights = grid.weights
-    return PaintResult(
-        job,
-        program,
-        Film(grid, film, film_figures(film, weights), ideal, film_figures(ideal, weights)),
+    ideal = ideal_film(program.program_path, job.paint_limits.speed, tr.dt, job.spray, grid)
+    sprayed = job.spray.total_flux * float(np.count_nonzero(program.gun)) * tr.dt
+    transfer = float(film @ grid.weights) / sprayed if sprayed > 0 else None
+    return PaintResult(job, program, make_film(job, grid, film, ideal), transfer)
+
+
+def _program(job: Job, raster, progress: Progress | None) -> Program:
+    """The whole program over ``raster`` at the job's paint speed."""
+    return plan_program(
+        job.robot,
+        raster,
+        job.paint_limits,
+        job.settings,
+        home_q=job.home_q,
+        seed_q=job.seed_q if job.seed_q is not None else job.home_q,
+        approach=job.approach,
+        gun=job.gun,
+        progress=progress,
     )
 
 
 def film_for_job(job: Job, q: np.ndarray, gun: np.ndarray, dt: float) -> Film:
     """The film of a trajectory (``q``, ``gun``, ``dt``) over the job's part, no reference."""
     grid = film_grid(job)
-    film = trajectory_film(job.robot, q, gun, dt, job.spray, grid)
-    return Film(grid, film, film_figures(film, grid.weights))
+    return make_film(job, grid, trajectory_film(job.robot, q, gun, dt, job.spray, grid))

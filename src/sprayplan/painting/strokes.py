@@ -54,6 +54,8 @@ __all__ = [
     "panel_strokes",
     "mesh_strokes",
     "part_strokes",
+    "stroke_offsets",
+    "across_extent",
 ]
 
 
@@ -132,10 +134,14 @@ class Raster:
             (3,) vector in the part's plane along which the strokes run; stored as the enum
             or a unit tuple.
         overspray: how far each stroke goes on beyond the part's edge, gun off [m], >= 0.
+        edge_offset: where the outermost strokes' centre lines lie, beyond the part's edges
+            across the strokes [m] (negative: inside); ``None``: the fans cover the part,
+            centred, ``pitch`` apart (see :func:`stroke_offsets`).
     """
 
     direction: Direction | str | tuple[float, float, float] = Direction.HORIZONTAL
     overspray: float = 0.10
+    edge_offset: float | None = None
 
     def __post_init__(self) -> None:
         d = self.direction
@@ -165,6 +171,10 @@ class Raster:
         if overspray < 0.0:
             raise ScenarioError("raster.overspray", self.overspray, "must be >= 0 [m]")
         object.__setattr__(self, "overspray", overspray)
+        if self.edge_offset is not None:
+            object.__setattr__(
+                self, "edge_offset", _number("raster.edge_offset", self.edge_offset, "m")
+            )
 
     def axes(
         self, normal: np.ndarray, up: np.ndarray, right: np.ndarray
@@ -273,6 +283,38 @@ def _offsets(n: int, pitch: float) -> np.ndarray:
     return (np.arange(n) - 0.5 * (n - 1)) * pitch
 
 
+def stroke_offsets(extent: float, brush: Brush, raster: Raster) -> np.ndarray:
+    """Offsets of the stroke centre lines across the part from its middle [m], (n,).
+
+    The first is on the negative side of ``across``. Without ``raster.edge_offset``, the
+    fewest strokes ``brush.pitch`` apart whose fans cover ``extent``, centred (the module
+    docstring); with it, the outermost centres lie ``edge_offset`` beyond each edge
+    (inside where negative) and the fewest strokes no more than ``brush.pitch`` apart lie
+    evenly between them (the layout :func:`sprayplan.painting.pitch.place_strokes` plans for
+    a film spec).
+
+    Args:
+        extent: the part's extent across the strokes [m].
+        brush: fan width and pitch.
+        raster: the layout (``edge_offset``).
+
+    Raises:
+        ScenarioError: the fan is wider than the part (without ``edge_offset``), or the
+            ``edge_offset`` leaves no room for a stroke.
+    """
+    if raster.edge_offset is None:
+        return _offsets(_count(extent, brush), brush.pitch)
+    span = extent + 2.0 * raster.edge_offset
+    if span < 0.0:
+        raise ScenarioError(
+            "raster.edge_offset",
+            raster.edge_offset,
+            f"puts the outer strokes past each other on a part {extent:.6g} m across",
+        )
+    n = int(np.ceil(span / brush.pitch - _COUNT_TOL)) + 1
+    return np.linspace(-0.5 * span, 0.5 * span, n) if n > 1 else np.zeros(1)
+
+
 def panel_strokes(panel: Panel, brush: Brush, raster: Raster) -> tuple[Stroke, ...]:
     """Parallel straight strokes over a panel, in snake order.
 
@@ -300,11 +342,10 @@ def panel_strokes(panel: Panel, brush: Brush, raster: Raster) -> tuple[Stroke, .
     half = {"right": 0.5 * panel.width, "up": 0.5 * panel.height}
     axes = {"right": panel.right, "up": panel.up}
     extent = sum(2.0 * h * abs(across @ axes[k]) for k, h in half.items())
-    count = _count(extent, brush)
     rotation = Rotation.from_matrix(_orientation(d, n_vec))
     o = raster.overspray
     strokes = []
-    for i, c in enumerate(_offsets(count, brush.pitch)):
+    for i, c in enumerate(stroke_offsets(extent, brush, raster)):
         lo, hi = -np.inf, np.inf
         for k, h in half.items():  # clip the line c * across + t * d to the rectangle
             dd, ca = d @ axes[k], c * (across @ axes[k])
@@ -477,8 +518,7 @@ def mesh_strokes(
     d, across = raster.axes(normal, part.up, part.right)
     proj = (fm.vertices - center) @ across
     lo, hi = float(proj.min()), float(proj.max())
-    count = _count(hi - lo, brush)
-    heights = 0.5 * (lo + hi) + _offsets(count, brush.pitch)
+    heights = 0.5 * (lo + hi) + stroke_offsets(hi - lo, brush, raster)
     lines, to_3d, face_index = mesh_multiplane(fm, center, across, heights)
     o = raster.overspray
     n_ext = int(np.ceil(o / spacing - _COUNT_TOL)) if o > 0.0 else 0
@@ -548,6 +588,23 @@ def mesh_strokes(
             f"({brush.fan_width:g} m)"
         )
     return tuple(strokes)
+
+
+def across_extent(part: Panel | MeshPart, raster: Raster) -> float:
+    """The part's extent across the strokes [m]: what :func:`stroke_offsets` lays strokes over.
+
+    For a panel, the width of its rectangle along ``across = d x normal``; for a mesh, the
+    spread of its painted vertices along ``across`` of the principal plane.
+
+    Raises:
+        ScenarioError: ``raster.direction`` along the normal.
+    """
+    if isinstance(part, Panel):
+        _, across = raster.axes(part.normal, part.up, part.right)
+        return float(part.width * abs(across @ part.right) + part.height * abs(across @ part.up))
+    _, across = raster.axes(part.normal, part.up, part.right)
+    proj = (part.facing_mesh.vertices - part.center) @ across
+    return float(proj.max() - proj.min())
 
 
 def part_strokes(part: Panel | MeshPart, brush: Brush, raster: Raster) -> tuple[Stroke, ...]:
