@@ -519,14 +519,19 @@ def mesh_strokes(
     proj = (fm.vertices - center) @ across
     lo, hi = float(proj.min()), float(proj.max())
     heights = 0.5 * (lo + hi) + stroke_offsets(hi - lo, brush, raster)
-    lines, to_3d, face_index = mesh_multiplane(fm, center, across, heights)
+    # a stroke whose centre line lies beyond the part's edge (raster.edge_offset > 0) is cut
+    # just inside the edge and carried out beyond it, along the surface, by the rest
+    inside = min(1e-3, 0.01 * (hi - lo))
+    cuts = np.clip(heights, lo + inside, hi - inside)
+    beyond = heights - cuts
+    lines, to_3d, face_index = mesh_multiplane(fm, center, across, cuts)
     o = raster.overspray
     n_ext = int(np.ceil(o / spacing - _COUNT_TOL)) if o > 0.0 else 0
     ext = np.linspace(0.0, o, n_ext + 1)[1:]  # run-on distances beyond an end
     sigma = _NORMAL_SMOOTHING / spacing
     strokes: list[Stroke] = []
     plane_number = 0
-    for seg2d, transform, faces in zip(lines, to_3d, face_index, strict=True):
+    for seg2d, transform, faces, out in zip(lines, to_3d, face_index, beyond, strict=True):
         if not len(seg2d):
             continue
         flat = np.column_stack([seg2d.reshape(-1, 2), np.zeros(2 * len(seg2d))])
@@ -552,6 +557,9 @@ def mesh_strokes(
             # the facets' kinks would reach the joints as jerk: smooth the TCP line too (it moves
             # by about sigma^2 / 2R off the ideal offset surface, 0.2 mm at R = 1.5 m)
             tcp = surface + brush.standoff * normals
+            if out != 0.0:  # beyond the edge: along the surface's tangent across the stroke
+                t_across = across - normals * (normals @ across)[:, None]
+                tcp = tcp + out * t_across / np.linalg.norm(t_across, axis=1, keepdims=True)
             tangent = np.gradient(tcp, axis=0)
             tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
             x = np.cross(tangent, normals)
