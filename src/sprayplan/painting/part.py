@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from ..errors import ScenarioError
+from .meshcheck import check_closed, check_scale, repair_winding, scale_mesh
 
 __all__ = ["Panel", "MeshPart", "SurfaceGrid", "door_mesh", "MESH_SUFFIXES"]
 
@@ -39,7 +40,6 @@ MESH_SUFFIXES = (".stl", ".obj", ".ply")
 
 _PARALLEL_TOL = 1e-6  # |sin| below which two unit vectors count as parallel
 _FLAT_PART_NZ = 0.95  # |normal_z| above which a part counts as lying flat (up := world x)
-_MAX_EXTENT = 100.0  # m: a larger mesh is taken to be in millimetres
 _MIN_COS = 0.05  # floor of |cos| between a face and the principal plane in area weights
 
 
@@ -262,8 +262,8 @@ class MeshPart:
 
     Raises:
         ScenarioError: (field ``part.mesh``) not a triangle mesh, no faces, non-finite
-            vertices, larger than 100 m (a mesh in millimetres?), or no face facing the
-            painter.
+            vertices, or no face facing the painter; (field ``part.units``) larger than
+            20 m or farther than 20 m from the base (a mesh in millimetres?).
     """
 
     mesh: trimesh.Trimesh
@@ -279,18 +279,7 @@ class MeshPart:
                 self.source,
                 f"{self.source} is not a triangle mesh (got {type(mesh).__name__})",
             )
-        if len(mesh.faces) == 0:
-            raise ScenarioError("part.mesh", self.source, f"{self.source} holds no triangle faces")
-        if not np.all(np.isfinite(mesh.vertices)):
-            raise ScenarioError("part.mesh", self.source, f"{self.source} has non-finite vertices")
-        extent = float(np.max(mesh.extents))
-        if extent > _MAX_EXTENT:
-            raise ScenarioError(
-                "part.mesh",
-                self.source,
-                f"{self.source} is {extent:.4g} m across; mesh files must be in metres "
-                "(is it in millimetres?)",
-            )
+        check_scale(mesh, self.source)  # no faces, non-finite, or not in metres
         if self.view_direction is not None:
             view = _vector("part.view_direction", self.view_direction)
             object.__setattr__(self, "view_direction", _frozen(view / np.linalg.norm(view)))
@@ -322,8 +311,14 @@ class MeshPart:
         xyz: tuple[float, float, float] = (0.0, 0.0, 0.0),
         rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0),
         view_direction: np.ndarray | None = None,
+        units: str = "m",
     ) -> MeshPart:
-        """Read an STL, OBJ or PLY file (in metres) and place it in the base frame.
+        """Read an STL, OBJ or PLY file and place it in the base frame, checked.
+
+        The checks of :mod:`.meshcheck`, in order: the file's ``units`` scaled to metres (before
+        the pose), a part too large or too far to be in metres refused, coincident vertices
+        merged, inconsistent winding repaired (or refused, naming the normals), a closed body
+        refused without ``view_direction``.
 
         Args:
             path: the mesh file.
@@ -331,10 +326,13 @@ class MeshPart:
             rpy_deg: orientation of the file's axes, extrinsic x-y-z angles [deg] (as for
                 waypoints: ``Rotation.from_euler("xyz", rpy_deg, degrees=True)``).
             view_direction: see the class; ``None``: the painter stands at the base origin.
+            units: the file's length unit, ``m``, ``cm``, ``mm`` or ``in`` (``part.units``).
 
         Raises:
             ScenarioError: (field ``part.mesh``) the file is missing, of another type, cannot
-                be read, holds no triangles or no face facing the painter.
+                be read, holds no triangles, has normals that cannot be made consistent or no
+                face facing the painter; (``part.units``) not in metres; (``part.units``)
+                unknown unit; (``part.view_direction``) a closed body without it.
         """
         path = Path(path)
         if not path.is_file():
@@ -357,6 +355,7 @@ class MeshPart:
                 f"{type(exc).__name__})",
             ) from None
         if isinstance(mesh, trimesh.Trimesh) and len(mesh.faces):
+            mesh = scale_mesh(mesh, units)
             xyz_v = _vector("part.xyz", xyz, nonzero=False)
             rpy_v = _vector("part.rpy_deg", rpy_deg, nonzero=False)
             transform = np.eye(4)
@@ -369,7 +368,13 @@ class MeshPart:
                 str(path),
                 f"{path.name} holds no triangle faces (not a mesh file, or empty)",
             )
-        return cls(mesh=mesh, source=str(path), view_direction=view_direction)
+        source = str(path)
+        if isinstance(mesh, trimesh.Trimesh):
+            check_scale(mesh, source)
+            mesh.merge_vertices()
+            mesh, _ = repair_winding(mesh, source, view_direction)
+            check_closed(mesh, source, view_direction)
+        return cls(mesh=mesh, source=source, view_direction=view_direction)
 
     @property
     def facing(self) -> np.ndarray:
