@@ -59,9 +59,9 @@ def outside_check(robot, q, position, dt, limits, waypoints) -> Ratios:
 
 def assert_acceptable(r: Ratios, *, at_rest: bool = True) -> None:
     """The acceptance criteria of the end-to-end issue (``at_rest``: a rest-to-rest path)."""
-    assert r.acceleration.max() <= 1.01, f"joint acceleration ratio {r.acceleration}"
+    assert r.acceleration.max() <= 1.0, f"joint acceleration ratio {r.acceleration}"
     assert r.velocity.max() <= 1.0, f"joint velocity ratio {r.velocity}"
-    assert r.speed <= 1.005, f"TCP speed ratio {r.speed}"
+    assert r.speed <= 1.0, f"TCP speed ratio {r.speed}"
     if r.jerk is not None:
         assert r.jerk.max() <= 1.0, f"jerk ratio {r.jerk}"
     assert r.path_error <= 1e-4, f"TCP {r.path_error * 1e3:.4f} mm off the nominal path"

@@ -274,9 +274,11 @@ def test_time_profile_is_numpys(window, ends):
         want = None
         with compiled.use(IKBackend.PINOCCHIO):
             want = planner.time_profile(s, v, 0.004, window, *ends)
-    except Exception as exc:  # the same refusal compiled
-        with compiled.use(IKBackend.COMPILED), pytest.raises(type(exc)):
+    except Exception as exc:  # the same refusal compiled: type, message and fields
+        with compiled.use(IKBackend.COMPILED), pytest.raises(type(exc)) as info:
             planner.time_profile(s, v, 0.004, window, *ends)
+        assert str(info.value) == str(exc) and str(exc)
+        assert vars(info.value) == vars(exc)
         return
     with compiled.use(IKBackend.COMPILED):
         assert_same(planner.time_profile(s, v, 0.004, window, *ends), want)

@@ -406,9 +406,19 @@ def test_json_film_figures(panel: Run):
     js = panel.summary
     assert FILM_KEYS <= js.keys()
     assert all(math.isfinite(js[k]) for k in FILM_KEYS)
-    assert 0 < js["film_min_um"] <= js["film_mean_um"] <= js["film_max_um"]
-    assert js["film_cv"] == pytest.approx(js["film_std_um"] / js["film_mean_um"], rel=1e-12)
-    assert 0.0 <= js["film_within_10pct"] <= 1.0
+    # the figures of the film map, by NumPy's weighted average and the second-moment form of
+    # the variance (not the figures' own centred sum)
+    film = panel.result.film  # the figures are those of the points inside the edge margin
+    inside = np.ones(len(film.film_um), bool) if film.interior is None else film.interior
+    f, w = film.film_um[inside], film.grid.weights[inside]
+    mean = np.average(f, weights=w)
+    std = math.sqrt(np.average(f * f, weights=w) - mean * mean)
+    assert js["film_mean_um"] == pytest.approx(mean, rel=1e-12)
+    assert js["film_std_um"] == pytest.approx(std, rel=1e-6)
+    assert js["film_cv"] == pytest.approx(std / mean, rel=1e-6)
+    assert js["film_min_um"] == f[w > 0].min() and js["film_max_um"] == f[w > 0].max()
+    within = w[(f >= 0.9 * mean) & (f <= 1.1 * mean)].sum() / w.sum()
+    assert js["film_within_10pct"] == pytest.approx(within, abs=1e-12)
     # the job asks for a 30 um mean film and the panel is painted at the set speed throughout
     target = panel.job["brush"]["target_thickness_um"]
     assert js["film_mean_um"] == pytest.approx(target, rel=0.05)
@@ -442,12 +452,12 @@ def test_door_standoff_along_the_normal(door: Run):
     tip, axis, hit = _door_hits(door)
     standoff = door.job["brush"]["standoff"]
     err = np.abs(np.linalg.norm(hit - tip, axis=1) - standoff)
-    assert err.max() <= 1e-3, f"standoff off by {err.max() * 1e3:.3f} mm"
+    assert err.max() <= 0.25e-3, f"standoff off by {err.max() * 1e3:.3f} mm"  # README: 0.24 mm
     # the surface normal there (out of the part, toward the robot) and the gun axis
     normal = np.column_stack([hit[:, :2] - DOOR_AXIS_XY, np.zeros(len(hit))])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     angle = np.degrees(np.arccos(np.clip(-(axis * normal).sum(axis=1), -1.0, 1.0)))
-    assert angle.max() <= 2.0, f"gun axis {angle.max():.3f} deg off the normal"
+    assert angle.max() <= 0.2, f"gun axis {angle.max():.3f} deg off the normal"  # README: 0.19
 
 
 def test_door_gun_on_over_the_whole_part_only(door: Run):

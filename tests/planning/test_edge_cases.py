@@ -144,8 +144,13 @@ def test_jerk_limit_on_a_short_path(robot):
     _plan_and_check(robot, path, jerk_deg=5000.0)
 
 
-@pytest.mark.parametrize("direction", [(0, 0.1, 0), (0.1, 0, 0), (0, 0, 0.1)])
-def test_path_through_a_singular_configuration(direction, ur10):
+#: Direction of the line through the singular pose, and whether UR10 can follow it: along z
+#: the wrist would have to turn at once where the Jacobian loses rank, so the IK refuses it.
+SINGULAR_LINES = {"y": ((0, 0.1, 0), True), "x": ((0.1, 0, 0), True), "z": ((0, 0, 0.1), False)}
+
+
+@pytest.mark.parametrize("line", list(SINGULAR_LINES))
+def test_path_through_a_singular_configuration(line, ur10):
     """A straight line through a pose where UR10's wrist is singular (q5 = 0, axes 4 and 6
     parallel), orientation held: a valid trajectory through it (slower only where a joint
     needs it) or an error naming the place, never NaN."""
@@ -157,23 +162,30 @@ def test_path_through_a_singular_configuration(direction, ur10):
     robot = ur10
     q_sing = np.array([-0.75, -1.2, 1.4, -1.8, 0.0, 0.3])
     M = robot.fk(q_sing)
+    direction, followable = SINGULAR_LINES[line]
     d = np.asarray(direction, dtype=float)
     P = np.array([M.translation - d, M.translation, M.translation + d])
     path = CartesianPath(P, Rotation.from_matrix([M.rotation] * 3))
     limits = Limits.for_robot(robot, 0.5, np.radians(300))
     q0 = solve_pose(robot, pin.SE3(M.rotation, P[0]), q_sing + np.array([0, 0, 0, 0, 0.2, 0]))
-    try:
-        result = plan(robot, path, limits, seed_q=q0)
-    except SprayPlanError as exc:
-        msg = str(exc)
+    if not followable:
+        with pytest.raises(SprayPlanError) as info:
+            plan(robot, path, limits, seed_q=q0)
+        msg = str(info.value)
         assert "\n" not in msg and "s = " in msg and "waypoint" in msg, msg
+        assert "singular" in msg, msg
         return
+    result = plan(robot, path, limits, seed_q=q0)
     traj = result.trajectory
     assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.v))
     assert_acceptable(outside_check(robot, traj.q, traj.position, traj.dt, limits, P))
     # it goes through the singular wrist (q5 = 0), not around it ...
     assert np.abs(traj.q[:, 4]).min() < 1e-3
-    # ... and where it slows down there, away from the ramps, a joint needs it
+    # ... it slows down there, away from the ramps, and only because a joint needs it: within
+    # 0.1 s of the slowest sample a joint accelerates at > 0.95 of its limit
     mid = (traj.s > 0.05) & (traj.s < 0.15)
-    if traj.v[mid].min() < 0.95 * limits.speed:
-        assert result.check.joint_acceleration.max() > 0.9
+    slowest = np.flatnonzero(mid)[np.argmin(traj.v[mid])]
+    assert traj.v[slowest] < 0.99 * limits.speed
+    acc = np.abs(np.diff(traj.q, 2, axis=0)) / traj.dt**2 / limits.joint_acceleration
+    near = slice(max(slowest - round(0.1 / traj.dt), 0), slowest + round(0.1 / traj.dt))
+    assert acc[near].max() > 0.95

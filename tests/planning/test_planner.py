@@ -46,10 +46,12 @@ def test_paper_experiment_meets_every_acceptance_criterion(paper):
     ratios = _check(scenario.robot, scenario.path, result, scenario.limits)
     assert_acceptable(ratios)
     assert result.check.ok()
-    # the planner's own check agrees with the outside one
-    assert result.check.joint_acceleration.max() == pytest.approx(
-        ratios.acceleration.max(), rel=0.02
-    )
+    # the planner's own check is the outside one: the same second differences of the same
+    # samples at the same period, per joint, to rounding
+    check = result.check
+    np.testing.assert_allclose(check.joint_acceleration, ratios.acceleration, rtol=1e-12)
+    np.testing.assert_allclose(check.joint_velocity, ratios.velocity, rtol=1e-12)
+    assert check.speed == pytest.approx(ratios.speed, rel=1e-12)
 
 
 def test_paper_path_is_the_papers_raster(paper):
