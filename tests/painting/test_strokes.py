@@ -250,12 +250,13 @@ def test_mesh_strokes_on_a_cylinder(brush):
         standoff, angle, p = _standoff_and_angle(stroke)
         assert np.abs(standoff - 0.2).max() < 1e-3
         assert angle.max() < 1.0
-        np.testing.assert_allclose(stroke.points[:, 2], 1.6125 - 0.125 * i, atol=1e-9)
+        # (within a micrometre: the points lie on the fitted surface, not the facets)
+        np.testing.assert_allclose(stroke.points[:, 2], 1.6125 - 0.125 * i, atol=1e-6)
         # painter's right = -y: even strokes travel toward -y, odd toward +y
         assert np.sign(stroke.points[-1, 1] - stroke.points[0, 1]) == (-1 if i % 2 == 0 else 1)
         # the fan axis is across the strokes, the same (-z) on every stroke
         x_tcp = stroke.rotations.as_matrix()[:, :, 0]
-        np.testing.assert_allclose(x_tcp, np.broadcast_to([0, 0, -1], x_tcp.shape), atol=1e-9)
+        np.testing.assert_allclose(x_tcp, np.broadcast_to([0, 0, -1], x_tcp.shape), atol=1e-4)
         # the paint starts and ends over the patch's edges, at +-0.4 rad about the axis
         phi = np.arctan2(p[[0, -1], 1], 3.5 - p[[0, -1], 0])
         assert sorted(phi) == pytest.approx([-0.4, 0.4], abs=2e-3)
@@ -273,29 +274,32 @@ def test_mesh_strokes_on_a_cylinder(brush):
 def test_mesh_vertical_strokes_on_a_cylinder(brush):
     part = MeshPart(cylinder_patch())
     strokes = mesh_strokes(part, brush, Raster("vertical", overspray=0.05))
-    # vertical cuts y = const across the chord 2 * 1.5 * sin(0.4) = 1.16826 m:
-    # n = ceil((1.16826 - 0.25) / 0.125) + 1 = ceil(7.35) + 1 = 9, offsets (i - 4) * 0.125
-    # along across = up x normal = -y
+    # vertical cuts pitch apart along the surface, across the arc 1.5 * 0.8 = 1.2 m:
+    # n = ceil((1.2 - 0.25) / 0.125) + 1 = ceil(7.6) + 1 = 9, at arc lengths (i - 4) * 0.125
+    # from the apex along across = up x normal = -y, angles (i - 4) * 0.125 / 1.5
     assert len(strokes) == 9
     for i, stroke in enumerate(strokes):
         standoff, angle, p = _standoff_and_angle(stroke)
         assert np.abs(standoff - 0.2).max() < 1e-3
         assert angle.max() < 1.0
-        # the TCP is offset along the normal, so its y is the cut's y scaled by 1.7 / 1.5
-        np.testing.assert_allclose(p[:, 1], -(i - 4) * 0.125 * 1.7 / 1.5, atol=1e-3)
-        assert np.ptp(p[:, 2]) == pytest.approx(0.8, abs=1e-9)
+        # the TCP is 0.2 m out along the normal, on the radius 1.7 m
+        np.testing.assert_allclose(p[:, 1], -1.7 * np.sin((i - 4) * 0.125 / 1.5), atol=1e-3)
+        assert np.ptp(p[:, 2]) == pytest.approx(0.8, abs=1e-6)
 
 
-def test_mesh_slivers_are_dropped(brush):
+def test_mesh_pieces_shorter_than_the_fan_are_painted(brush):
     body = cylinder_patch(z_range=(0.9, 1.5), n_z=6)
     tab = cylinder_patch(half_angle=0.03, z_range=(1.5, 1.7), n_arc=12, n_z=2)  # 0.09 m wide
     part = MeshPart(trimesh.util.concatenate([body, tab]))
     strokes = mesh_strokes(part, brush, Raster("horizontal"))
     # extent 0.9..1.7 -> 6 cuts at 1.6125, 1.4875, ..., 0.9875; the top one crosses only the
-    # 0.09 m tab (< 0.25 m fan) and is dropped; the first kept stroke still travels along +d
-    assert len(strokes) == 5
-    np.testing.assert_allclose([s.points[0, 2] for s in strokes], 1.4875 - 0.125 * np.arange(5))
-    assert strokes[0].points[-1, 1] < strokes[0].points[0, 1]
+    # 0.09 m tab (< 0.25 m fan): a short stroke, not dropped (it would leave the tab bare)
+    assert len(strokes) == 6
+    z = [s.points[len(s.points) // 2, 2] for s in strokes]
+    np.testing.assert_allclose(z, 1.6125 - 0.125 * np.arange(6), atol=1e-6)
+    # its gun-on span is the tab seen from the TCP, 0.2 m out: 0.09 * 1.7 / 1.5 long
+    assert strokes[0].paint_end - strokes[0].paint_start == pytest.approx(0.102, abs=4e-3)
+    assert strokes[0].points[-1, 1] < strokes[0].points[0, 1]  # along +d = -y
 
 
 def test_mesh_surface_grid_unrolls_the_cylinder():

@@ -45,6 +45,7 @@ from trimesh.transformations import transform_points
 
 from ..errors import PathError, ScenarioError
 from .part import MeshPart, Panel
+from .surface import SurfaceFit, geodesic_offsets
 
 __all__ = [
     "Brush",
@@ -62,7 +63,7 @@ __all__ = [
 _COUNT_TOL = 1e-9  # slack in ceil() of the stroke count, against rounding
 _MERGE_TOL = 1e-7  # m: section end points closer than this are the same point
 _POSITION_SMOOTHING = 0.025  # m: Gaussian sigma of the TCP line along a mesh stroke
-_NORMAL_SMOOTHING = 0.025  # m: standard deviation of the Gaussian smoothing of normals
+_MIN_PIECE = 0.01  # m: a cut piece shorter than this (a corner's touch) is no stroke
 
 
 def _frozen(a: object) -> np.ndarray:
@@ -483,19 +484,21 @@ def mesh_strokes(
 ) -> tuple[Stroke, ...]:
     """Strokes over a mesh, from parallel plane sections (as noether's plane slicer).
 
-    The painted faces are cut by planes ``pitch`` apart, perpendicular to ``across = d x
-    normal`` of the principal plane (``n`` planes as in the module docstring, spread over the
-    part's extent along ``across``; on a surface tilted by ``a`` to the principal plane,
-    across the strokes, the spacing along the surface is ``pitch / cos a``). Each cut is
-    chained into polylines, ordered along ``d``, resampled every ``spacing`` along the
-    surface; a polyline shorter than the fan width (a sliver) is dropped. Surface normals are
-    the vertex normals interpolated across each face, smoothed along the stroke (Gaussian,
-    10 mm); the TCP is ``standoff`` along them, the gun axis is ``-normal`` and the fan axis
-    ``x = tangent x normal``, the tangent pointing along ``+d`` whatever the travel direction.
-    Each stroke runs on straight for ``overspray`` along its end tangents, the orientation
-    turning at a rate that fades to zero (:func:`_extend_rotations`). Strokes on successive
-    planes alternate direction (snake order); several pieces on
-    one plane are painted one after the other in the plane's direction.
+    The painted faces are cut by planes perpendicular to ``across = d x normal`` of the
+    principal plane, placed ``pitch`` apart ALONG the surface (on a central section across
+    the strokes, :func:`~sprayplan.painting.surface.geodesic_offsets`; with
+    ``raster.edge_offset``, the layout of :func:`stroke_offsets` along ``across``). Each cut
+    is chained into polylines, ordered along ``d``, resampled every ``spacing`` along the
+    surface; a piece shorter than the fan is painted as a short stroke (only a touch under
+    10 mm is left out). The points are moved onto a smooth surface fitted to the mesh
+    (:class:`~sprayplan.painting.surface.SurfaceFit`, radius half the fan width, never across
+    a sharp edge) and the gun follows its normal, not the facets': the TCP is ``standoff``
+    along it, the gun axis is ``-normal`` and the fan axis ``x = tangent x normal``, the
+    tangent pointing along ``+d`` whatever the travel direction. Each stroke runs on for
+    ``overspray`` along its end tangents, the orientation turning at a rate that fades to
+    zero (:func:`_extend_rotations`). Strokes on successive planes alternate direction
+    (snake order); several pieces on one plane are painted one after the other in the
+    plane's direction.
 
     Args:
         part: the mesh part.
@@ -518,7 +521,15 @@ def mesh_strokes(
     d, across = raster.axes(normal, part.up, part.right)
     proj = (fm.vertices - center) @ across
     lo, hi = float(proj.min()), float(proj.max())
-    heights = 0.5 * (lo + hi) + stroke_offsets(hi - lo, brush, raster)
+    if raster.edge_offset is None:  # pitch apart along the surface, not along ``across``
+        heights = geodesic_offsets(fm, center, across, d, brush.pitch, brush.fan_width).heights
+    else:
+        heights = 0.5 * (lo + hi) + stroke_offsets(hi - lo, brush, raster)
+    # the smooth surface, not the facets; vertices thinned to radius / 8, so that a coarse mesh
+    # (the door's rows are 0.1 m apart) keeps enough neighbours at the part's edge, and all
+    # the vertices within the radius count (a nearest-k cut would be a hard edge: jerks)
+    radius = 0.5 * brush.fan_width
+    fit = SurfaceFit(fm, radius=radius, sample_spacing=radius / 8, max_neighbours=256)
     # a stroke whose centre line lies beyond the part's edge (raster.edge_offset > 0) is cut
     # just inside the edge and carried out beyond it, along the surface, by the rest
     inside = min(1e-3, 0.01 * (hi - lo))
@@ -528,7 +539,6 @@ def mesh_strokes(
     o = raster.overspray
     n_ext = int(np.ceil(o / spacing - _COUNT_TOL)) if o > 0.0 else 0
     ext = np.linspace(0.0, o, n_ext + 1)[1:]  # run-on distances beyond an end
-    sigma = _NORMAL_SMOOTHING / spacing
     strokes: list[Stroke] = []
     plane_number = 0
     for seg2d, transform, faces, out in zip(lines, to_3d, face_index, beyond, strict=True):
@@ -541,21 +551,17 @@ def mesh_strokes(
             if (pts[-1] - pts[0]) @ d < 0.0:
                 pts, fcs = pts[::-1], fcs[::-1]
             cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-            if cum[-1] < brush.fan_width:
-                continue  # a sliver
-            s = np.linspace(0.0, cum[-1], max(2, int(np.ceil(cum[-1] / spacing)) + 1))
+            if cum[-1] < _MIN_PIECE:
+                continue  # a corner's touch; a piece shorter than the fan is still painted
+            s = np.linspace(0.0, cum[-1], max(3, int(np.ceil(cum[-1] / spacing)) + 1))
             seg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(pts) - 2)
             frac = (s - cum[seg]) / np.maximum(cum[seg + 1] - cum[seg], 1e-300)
             surface = pts[seg] + frac[:, None] * (pts[seg + 1] - pts[seg])
             face = fcs[seg]
-            # face normals, smoothed along the stroke: the vertex normals on the part's
-            # boundary average only the faces on one side and lean, which would slow the
-            # gun's turning (and the gun) just inside the edge
-            normals = fm.face_normals[face]
-            normals = _smooth(normals, sigma)
-            normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-            # the facets' kinks would reach the joints as jerk: smooth the TCP line too (it moves
-            # by about sigma^2 / 2R off the ideal offset surface, 0.2 mm at R = 1.5 m)
+            # on the fitted surface, along its normal (the facets' staircase of normals would
+            # turn the gun in jerks); the fit never crosses a sharp edge
+            local = fit.fit(surface, face, iterations=2)
+            surface, normals = local.points, local.normals
             tcp = surface + brush.standoff * normals
             if out != 0.0:  # beyond the edge: along the surface's tangent across the stroke
                 t_across = across - normals * (normals @ across)[:, None]
@@ -570,8 +576,8 @@ def mesh_strokes(
             points = np.concatenate(
                 [_run_on(tcp[::-1], ext, spacing)[::-1], tcp, _run_on(tcp, ext, spacing)]
             )
-            # the facets' kinks would reach the joints as jerk: smooth the whole TCP line (it
-            # moves by about sigma^2 / 2R off the offset surface, 0.2 mm at R = 1.5 m)
+            # what is left of the facets reaches the joints as jerk: smooth the TCP line (it
+            # moves by about sigma^2 / 2R off the offset surface, 0.1 mm at R = 0.6 m)
             points = _smooth(points, _POSITION_SMOOTHING / spacing)
             rot = _extend_rotations(rotations, ext, spacing) if n_ext else rotations
             chord = np.concatenate(
