@@ -8,11 +8,10 @@ part:
 brush:
   fan_width: 0.25
   standoff: 0.20
-  overlap: 0.5
-  target_thickness_um: 30
 raster:
   direction: horizontal
   overspray: 0.10
 gun: {on_delay: 0.03, off_delay: 0.03}
 approach: {clearance: 0.15}
 limits: {speed: 0.8, joint_acceleration_deg: 540}
+spec: {thickness_um: 30, tolerance: 0.10, coverage: 0.95}

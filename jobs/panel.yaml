@@ -7,11 +7,14 @@ part:
 brush:
   fan_width: 0.25            # m, spray pattern width on the surface at the standoff
   standoff: 0.20             # m, gun tip to surface along the gun axis
-  overlap: 0.5               # fraction of the fan width neighbouring strokes share
-  target_thickness_um: 30    # mean dry film wanted; sets the build rate for the film model
+  # no overlap: the planner chooses the pitch and the outer strokes for the spec
 raster:
   direction: horizontal      # horizontal | vertical | [x, y, z] in the part's plane
   overspray: 0.10            # m past each edge, gun off there
 gun: {on_delay: 0.03, off_delay: 0.03}   # s, trigger lead and lag
 approach: {clearance: 0.15}  # m along the gun axis before the first and after the last stroke
 limits: {speed: 0.8, joint_acceleration_deg: 540}
+spec:                        # the film the program is planned for
+  thickness_um: 30           # the film wanted
+  tolerance: 0.10            # accepted band, a fraction of thickness_um
+  coverage: 0.95             # share of the part's area that must lie in the band

@@ -8,6 +8,7 @@ written or touched.
 from __future__ import annotations
 
 import copy
+import json
 import math
 import re
 from pathlib import Path
@@ -98,17 +99,31 @@ def test_panel_job_robot_and_part(panel: Job):
 
 def test_panel_job_brush_and_spray(panel: Job):
     b = panel.brush
-    assert (b.fan_width, b.standoff, b.overlap) == (0.25, 0.20, 0.5)
-    assert b.pitch == pytest.approx(0.125)
+    assert (b.fan_width, b.standoff) == (0.25, 0.20)
+    # no overlap in the file: the pitch and the outer strokes were chosen for the spec, and
+    # the strokes lie evenly between outer centres edge_offset beyond the 0.7 m height
+    lay = panel.layout
+    assert lay is not None and lay.edge_offset == panel.raster.edge_offset
+    assert b.overlap == pytest.approx(1 - lay.pitch_m / 0.25, rel=1e-12)
+    assert (0.7 + 2 * lay.edge_offset) / (lay.n_strokes - 1) == pytest.approx(b.pitch, rel=1e-9)
+    # the ripple of the summed cross-stroke profile at that pitch, by a direct periodic sum
+    # of the cross-stroke profile (beta_width 1.5: (1 - (x/a)^2)^(beta - 1/2) across)
+    a, p = 0.125, b.pitch
+    xs = (np.arange(4000) + 0.5) * p / 4000
+    k = np.arange(-10, 11)[:, None]
+    u = (xs[None, :] - k * p) / a
+    total = np.where(np.abs(u) < 1, np.clip(1 - u**2, 0, None) ** 1.0, 0.0).sum(0)
+    assert total.std() / total.mean() == pytest.approx(lay.ripple_cv, abs=2e-3)
+    assert lay.ripple_cv <= panel.spec.tolerance / 4
     sp = panel.spray
     assert (sp.fan_width, sp.standoff) == (0.25, 0.20)
     assert sp.fan_depth == pytest.approx(0.25 / 3)  # the documented default
     assert (sp.beta_width, sp.beta_depth) == (1.5, 3.0)
-    # target_thickness_um: 30 sets the build rate so that the ideal raster at 0.8 m/s and the
+    # spec.thickness_um: 30 sets the build rate so that the ideal raster at 0.8 m/s and the
     # pitch lays 30 um: f_max a b B(1/2, b2) B(1/2, b1 + 1/2) / (v p) = 30
-    a, bb = 0.125, 0.25 / 6
+    bb = 0.25 / 6
     area = a * bb * beta_fn(0.5, 3.0) * beta_fn(0.5, 2.0)
-    assert sp.build_rate_um_s == pytest.approx(30 * 0.8 * 0.125 / area, rel=1e-12)
+    assert sp.build_rate_um_s == pytest.approx(30 * 0.8 * p / area, rel=1e-12)
 
 
 def test_panel_job_raster_gun_approach_limits(panel: Job):
@@ -287,7 +302,8 @@ def test_garbage_mesh_message_says_what_is_wrong_with_the_file(tmp_path):
 
 
 def test_fan_wider_than_the_part(tmp_path, capsys):
-    job = write(tmp_path, panel_job(brush__fan_width=0.8))  # the panel is 0.7 m high
+    # a fixed overlap: the strokes cover the part, and a fan wider than it is an input error
+    job = write(tmp_path, panel_job(brush__fan_width=0.8, brush__overlap=0.5))  # 0.7 m high
     with pytest.raises(ScenarioError) as info:
         load_job(job).raster_path()
     assert info.value.field == "brush.fan_width"
@@ -298,7 +314,25 @@ def test_fan_wider_than_the_part(tmp_path, capsys):
 
 def test_fan_wider_than_the_part_is_refused_by_load_job(tmp_path):
     with pytest.raises(ScenarioError):
-        load_job(write(tmp_path, panel_job(brush__fan_width=0.8)))
+        load_job(write(tmp_path, panel_job(brush__fan_width=0.8, brush__overlap=0.5)))
+
+
+def test_a_spec_out_of_reach_is_refused_with_what_was_reached(tmp_path, capsys):
+    # +-1 % over the whole part, edges included: the raster's ripple alone is 2 %
+    job = write(tmp_path, panel_job(spec__tolerance=0.01))
+    out = tmp_path / "out.csv"
+    code = main(["paint", str(job), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3 and not out.exists()
+    assert len(err) == 1 and "spec share" in err[0] and "< 0.95" in err[0], err
+    assert "band 29.7-30.3 um" in err[0]
+    # and written anyway when asked, with the figures in the JSON
+    js = tmp_path / "out.json"
+    code = main(["paint", str(job), "--out", str(out), "--json", str(js), "--quiet",
+                 "--allow-violations"])
+    doc = json.loads(js.read_text())
+    assert code == 0 and out.exists() and doc["spec_met"] is False
+    assert doc["spec_share"] < 0.95
 
 
 def far_panel() -> dict:

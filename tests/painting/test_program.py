@@ -161,14 +161,26 @@ class PanelGeometry:
     heights: np.ndarray  # stroke heights, stroke 1 first (the top one) [m]
 
 
-def panel_geometry(job: dict) -> PanelGeometry:
+def stroke_heights(extent: float, middle: float, fan: float, overlap: float, edge) -> np.ndarray:
+    """Stroke heights from the top down, worked out from the layout's numbers."""
+    pitch = fan * (1 - overlap)
+    if edge is None:  # the fewest strokes, pitch apart, whose fans cover the extent; centred
+        n = math.ceil((extent - fan) / pitch - 1e-9) + 1
+        return middle + ((n - 1) / 2 - np.arange(n)) * pitch
+    # the outer centres edge beyond both edges, the fewest strokes at most pitch apart between
+    span = extent + 2 * edge
+    n = math.ceil(span / pitch - 1e-9) + 1
+    return middle + span / 2 - np.arange(n) * span / (n - 1)
+
+
+def panel_geometry(job: dict, summary: dict | None = None) -> PanelGeometry:
+    """The panel from the job file; the layout from it, or (a spec's) from the summary."""
     p, b = job["part"]["panel"], job["brush"]
     assert p["normal"] == [-1, 0, 0] and p["up"] == [0, 0, 1]  # what the sums below assume
     cx, cy, cz = p["center"]
-    pitch = b["fan_width"] * (1 - b["overlap"])
-    # the fewest strokes, pitch apart, whose fans cover the height; centred on the panel
-    n = math.ceil((p["height"] - b["fan_width"]) / pitch - 1e-9) + 1
-    heights = cz + ((n - 1) / 2 - np.arange(n)) * pitch  # from the top down
+    overlap = b["overlap"] if "overlap" in b else summary["overlap"]
+    edge = None if "overlap" in b else summary.get("edge_offset_m")
+    heights = stroke_heights(p["height"], cz, b["fan_width"], overlap, edge)
     return PanelGeometry(
         y0=cy - p["width"] / 2,
         y1=cy + p["width"] / 2,
@@ -180,10 +192,16 @@ def panel_geometry(job: dict) -> PanelGeometry:
 
 
 def test_panel_geometry_by_hand_is_the_issue_s():
-    g = panel_geometry(yaml.safe_load((JOBS / "panel.yaml").read_text()))
+    job = yaml.safe_load((JOBS / "panel.yaml").read_text())
+    job["brush"]["overlap"] = 0.5  # the panel job as it was, before its spec
+    g = panel_geometry(job)
     assert g.plane_x == pytest.approx(1.8)
     np.testing.assert_allclose(g.heights, [1.6, 1.475, 1.35, 1.225, 1.1])
     assert (g.y0, g.y1) == pytest.approx((-0.7, 1.1))
+    # with a layout like a spec's: 8 strokes, the outer ones 12.5 mm beyond the edges
+    h = stroke_heights(0.7, 1.35, 0.25, 1 - 0.725 / 7 / 0.25, 0.0125)
+    np.testing.assert_allclose(h[[0, -1]], [1.7125, 0.9875])
+    assert len(h) == 8 and np.allclose(np.diff(h), -0.725 / 7)
 
 
 # ---------------------------------------------------------------------- (a) limits
@@ -244,7 +262,7 @@ def test_tcp_faster_than_set_speed_only_in_the_documented_joint_moves(run: Run):
 
 # ---------------------------------------------------------------------- (b), (c) the strokes
 def test_panel_strokes_straight_and_at_pitch(panel: Run):
-    g = panel_geometry(panel.job)
+    g = panel_geometry(panel.job, panel.summary)
     tcp = panel.tcp
     assert np.all(panel.stroke[panel.gun] > 0), "gun on off the strokes"
     assert set(np.unique(panel.stroke)) == {0, *range(1, len(g.heights) + 1)}
@@ -258,15 +276,19 @@ def test_panel_strokes_straight_and_at_pitch(panel: Run):
 
 
 def test_panel_gun_on_only_over_the_panel(panel: Run):
-    g = panel_geometry(panel.job)
+    g = panel_geometry(panel.job, panel.summary)
     p = panel.tcp[panel.gun]
     tol = 1e-3
     assert np.all((p[:, 1] >= g.y0 - tol) & (p[:, 1] <= g.y1 + tol))
-    assert np.all((p[:, 2] >= g.z0 - tol) & (p[:, 2] <= g.z1 + tol))
+    # across the strokes, the outer centre lines lie where the layout puts them (a spec's
+    # outer strokes beyond the edges, by at most half the fan)
+    edge = max(panel.summary.get("edge_offset_m", 0.0), 0.0)
+    assert edge <= panel.job["brush"]["fan_width"] / 2
+    assert np.all((p[:, 2] >= g.z0 - edge - tol) & (p[:, 2] <= g.z1 + edge + tol))
 
 
 def test_panel_gun_on_covers_each_stroke_edge_to_edge(panel: Run):
-    g = panel_geometry(panel.job)
+    g = panel_geometry(panel.job, panel.summary)
     tcp = panel.tcp
     step = panel.speed * panel.dt * (1 + 1e-6)  # one output step at the set speed
     runs = np.flatnonzero(np.diff(panel.gun.astype(int)) == 1) + 1
@@ -302,7 +324,7 @@ def test_trigger_leads_the_gun_column_by_the_delays(panel: Run):
     for e, t in zip(offs, t_off, strict=True):
         assert t - 1e-9 <= e.time + off_delay <= t + panel.dt
     # the on-command comes while the gun is still over the overspray, about 24 mm out
-    g = panel_geometry(panel.job)
+    g = panel_geometry(panel.job, panel.summary)
     for e in ons:
         k = int(round(e.time / panel.dt))
         y = panel.tcp[k, 1]
@@ -393,9 +415,10 @@ def test_json_program_figures(run: Run):
 
 def test_json_panel_figures(panel: Run):
     js = panel.summary
-    g = panel_geometry(panel.job)
-    assert js["strokes"] == len(g.heights) == 5
-    assert js["painted_length_m"] == pytest.approx(5 * (g.y1 - g.y0), abs=1e-6)  # 9.0 m
+    g = panel_geometry(panel.job, panel.summary)
+    n = len(g.heights)
+    assert js["strokes"] == n and n >= 5
+    assert js["painted_length_m"] == pytest.approx(n * (g.y1 - g.y0), abs=1e-6)
     # every slow-down falls where the gun is off: the whole gun-on length at speed
     assert js["gun_on_at_speed"] == 1.0
     assert _at_speed_share(panel) == pytest.approx(1.0, abs=1e-12)
@@ -420,7 +443,7 @@ def test_json_film_figures(panel: Run):
     within = w[(f >= 0.9 * mean) & (f <= 1.1 * mean)].sum() / w.sum()
     assert js["film_within_10pct"] == pytest.approx(within, abs=1e-12)
     # the job asks for a 30 um mean film and the panel is painted at the set speed throughout
-    target = panel.job["brush"]["target_thickness_um"]
+    target = panel.job["spec"]["thickness_um"]
     assert js["film_mean_um"] == pytest.approx(target, rel=0.05)
 
 
@@ -466,7 +489,10 @@ def test_door_gun_on_over_the_whole_part_only(door: Run):
     arc = theta * DOOR_RADIUS  # along the surface from the apex [m]
     z = hit[:, 2] - DOOR_APEX[2]
     edge = 0.5 * 1.2
-    assert np.all(np.abs(arc) <= edge + 1e-3) and np.all(np.abs(z) <= DOOR_HEIGHT / 2 + 1e-3)
+    beyond = max(door.summary.get("edge_offset_m", 0.0), 0.0)  # a spec's outer strokes
+    assert beyond <= door.job["brush"]["fan_width"] / 2
+    assert np.all(np.abs(arc) <= edge + 1e-3)
+    assert np.all(np.abs(z) <= DOOR_HEIGHT / 2 + beyond + 1e-3)
     # a TCP step (the surface step is shorter, the side is convex), plus the 1 mm to which the
     # gun column places the edges
     step = door.speed * door.dt + 1e-3
@@ -477,11 +503,11 @@ def test_door_gun_on_over_the_whole_part_only(door: Run):
 
 
 def test_door_strokes_horizontal_at_pitch(door: Run):
-    b = door.job["brush"]
-    pitch = b["fan_width"] * (1 - b["overlap"])
-    n = math.ceil((DOOR_HEIGHT - b["fan_width"]) / pitch - 1e-9) + 1
-    heights = DOOR_APEX[2] + ((n - 1) / 2 - np.arange(n)) * pitch  # top down
-    assert door.summary["strokes"] == n == 6
+    b, js = door.job["brush"], door.summary
+    overlap = b["overlap"] if "overlap" in b else js["overlap"]
+    edge = None if "overlap" in b else js.get("edge_offset_m")
+    heights = stroke_heights(DOOR_HEIGHT, DOOR_APEX[2], b["fan_width"], overlap, edge)
+    assert js["strokes"] == len(heights) >= 6
     tcp = door.tcp
     for i, h in enumerate(heights, start=1):
         z = tcp[door.gun & (door.stroke == i), 2]

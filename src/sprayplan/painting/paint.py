@@ -42,7 +42,7 @@ from .part import SurfaceGrid
 from .program import Program, ProgramPath, plan_program
 from .raster import join_strokes
 from .spec import SpecFigures, boundary_distance, spec_figures, spec_shortfall_message
-from .strokes import part_strokes
+from .strokes import across_extent, part_strokes
 
 __all__ = [
     "Film",
@@ -183,6 +183,8 @@ class PaintResult:
         doc["overlap"] = self.job.brush.overlap
         if self.job.layout is not None:
             doc["ripple_cv"] = self.job.layout.ripple_cv
+        if self.job.raster.edge_offset is not None:
+            doc["edge_offset_m"] = self.job.raster.edge_offset
         if self.transfer is not None:
             doc["transfer_efficiency"] = self.transfer
         if self.film is not None:
@@ -285,12 +287,15 @@ def check_spec(result: PaintResult) -> None:
     film, spec = result.film, result.job.spec
     if film is None or spec is None or film.spec is None or film.spec.spec_met:
         return
-    raise AcceptanceError(
-        "spec",
-        film.spec.spec_share,
-        spec.coverage,
-        spec_shortfall_message(film.spec, spec),
-    )
+    message = spec_shortfall_message(film.spec, spec)
+    job = result.job
+    extent = across_extent(job.part, job.raster)
+    if job.brush.fan_width > extent:
+        message += (
+            f"; the fan ({job.brush.fan_width:g} m) is wider than the part across the strokes "
+            f"({extent:.3g} m)"
+        )
+    raise AcceptanceError("spec", film.spec.spec_share, spec.coverage, message)
 
 
 def trajectory_film(
