@@ -1,4 +1,4 @@
-"""Write ``src/sprayplan/kinematics/robots/painter6.urdf`` and ``painter6_rail.urdf``, the built-ins.
+"""Write ``painter6.urdf`` and ``painter6_rail.urdf``, the built-ins (kinematics/robots/).
 
 painter6 is sprayplan's own model of a 6-axis painting robot of the GR680 class (whose
 kinematic data are not public): a turret, a 0.95 m upper arm, a 1.1 m forearm and an oblique
@@ -17,7 +17,9 @@ Inertial parameters are ESTIMATES from solid boxes and cylinders of the link env
 Visuals: every moving link and the base carry a few ``<visual>`` boxes and cylinders (the gun is
 drawn on link_6, which carries the flange) so that viewers such as
 :mod:`sprayplan.analysis.view` show an arm; they are for display only and play no part in the
-kinematics or dynamics. The frames ``tool0`` and ``gun_tip`` have no geometry.
+kinematics or dynamics. The same shapes, 10 mm larger on every side, are the links'
+``<collision>`` shapes (:mod:`sprayplan.cell` checks them against the part, the cell and each
+other). The frames ``tool0`` and ``gun_tip`` have no geometry.
 
 painter6_rail: the same arm on a 3 m linear track along the base y axis (a 7th axis, as
 paint lines use them): a fixed ``rail`` link and a prismatic ``joint_rail`` (+-1.5 m,
@@ -149,18 +151,28 @@ def _visuals() -> dict[str, list[tuple]]:
     }
 
 
+#: How much larger the ``<collision>`` shapes are than the visuals, on every side [m].
+COLLISION_MARGIN = 0.01
+
+
 def _visual_lines(link: str) -> list[str]:
-    out = []
+    """The link's ``<visual>`` shapes, then the same grown by the margin as ``<collision>``."""
+    out, collisions = [], []
+    m = COLLISION_MARGIN
     for shape, size, xyz, rpy, material in _visuals()[link]:
         if shape == "box":
             geometry = f'<box size="{_f(size)}"/>'
+            grown = f'<box size="{_f(tuple(s + 2 * m for s in size))}"/>'
         else:
             geometry = f'<cylinder radius="{size[0]:.6g}" length="{size[1]:.6g}"/>'
+            grown = f'<cylinder radius="{size[0] + m:.6g}" length="{size[1] + 2 * m:.6g}"/>'
+        origin = f'<origin xyz="{_f(xyz)}" rpy="{" ".join(f"{a:.7g}" for a in rpy)}"/>'
         out.append(
-            f'    <visual><origin xyz="{_f(xyz)}" rpy="{" ".join(f"{a:.7g}" for a in rpy)}"/>'
+            f"    <visual>{origin}"
             f'<geometry>{geometry}</geometry><material name="{material}"/></visual>'
         )
-    return out
+        collisions.append(f"    <collision>{origin}<geometry>{grown}</geometry></collision>")
+    return out + collisions
 
 
 def _box_inertia(m: float, size: tuple[float, float, float]) -> tuple[float, float, float]:

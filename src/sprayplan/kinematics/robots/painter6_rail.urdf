@@ -18,6 +18,8 @@
       <inertia ixx="20" ixy="0" ixz="0" iyy="20" iyz="0" izz="15"/></inertial>
     <visual><origin xyz="0 0 0.03" rpy="0 0 0"/><geometry><box size="0.8 0.8 0.06"/></geometry><material name="painter6_dark"/></visual>
     <visual><origin xyz="0 0 0.28" rpy="0 0 0"/><geometry><cylinder radius="0.22" length="0.44"/></geometry><material name="painter6_white"/></visual>
+    <collision><origin xyz="0 0 0.03" rpy="0 0 0"/><geometry><box size="0.82 0.82 0.08"/></geometry></collision>
+    <collision><origin xyz="0 0 0.28" rpy="0 0 0"/><geometry><cylinder radius="0.23" length="0.46"/></geometry></collision>
   </link>
   <link name="link_1">
     <inertial><mass value="170"/><origin xyz="0.05 0 0.2"/>
@@ -25,6 +27,9 @@
     <visual><origin xyz="0 0 0.06" rpy="0 0 0"/><geometry><cylinder radius="0.3" length="0.12"/></geometry><material name="painter6_orange"/></visual>
     <visual><origin xyz="0.1 0 0.27" rpy="0 0 0"/><geometry><box size="0.42 0.34 0.3"/></geometry><material name="painter6_white"/></visual>
     <visual><origin xyz="0.2 0 0.35" rpy="1.570796 0 0"/><geometry><cylinder radius="0.15" length="0.42"/></geometry><material name="painter6_orange"/></visual>
+    <collision><origin xyz="0 0 0.06" rpy="0 0 0"/><geometry><cylinder radius="0.31" length="0.14"/></geometry></collision>
+    <collision><origin xyz="0.1 0 0.27" rpy="0 0 0"/><geometry><box size="0.44 0.36 0.32"/></geometry></collision>
+    <collision><origin xyz="0.2 0 0.35" rpy="1.570796 0 0"/><geometry><cylinder radius="0.16" length="0.44"/></geometry></collision>
   </link>
   <joint name="joint_1" type="revolute">
     <parent link="base_link"/><child link="link_1"/>
@@ -36,6 +41,8 @@
       <inertia ixx="14.2177" ixy="0" ixz="0" iyy="13.9577" iyz="0" izz="1.95867"/></inertial>
     <visual><origin xyz="0 0 0.475" rpy="0 0 0"/><geometry><box size="0.2 0.24 0.95"/></geometry><material name="painter6_white"/></visual>
     <visual><origin xyz="0 0 0.95" rpy="1.570796 0 0"/><geometry><cylinder radius="0.13" length="0.36"/></geometry><material name="painter6_orange"/></visual>
+    <collision><origin xyz="0 0 0.475" rpy="0 0 0"/><geometry><box size="0.22 0.26 0.97"/></geometry></collision>
+    <collision><origin xyz="0 0 0.95" rpy="1.570796 0 0"/><geometry><cylinder radius="0.14" length="0.38"/></geometry></collision>
   </link>
   <joint name="joint_2" type="revolute">
     <parent link="link_1"/><child link="link_2"/>
@@ -47,6 +54,8 @@
       <inertia ixx="1.59375" ixy="0" ixz="0" iyy="2.79375" iyz="0" izz="2.55"/></inertial>
     <visual><origin xyz="0.07 0 0.1" rpy="0 0 0"/><geometry><box size="0.36 0.28 0.3"/></geometry><material name="painter6_white"/></visual>
     <visual><origin xyz="0.27 0 0.15" rpy="0 1.570796 0"/><geometry><cylinder radius="0.12" length="0.1"/></geometry><material name="painter6_dark"/></visual>
+    <collision><origin xyz="0.07 0 0.1" rpy="0 0 0"/><geometry><box size="0.38 0.3 0.32"/></geometry></collision>
+    <collision><origin xyz="0.27 0 0.15" rpy="0 1.570796 0"/><geometry><cylinder radius="0.13" length="0.12"/></geometry></collision>
   </link>
   <joint name="joint_3" type="revolute">
     <parent link="link_2"/><child link="link_3"/>
@@ -58,6 +67,8 @@
       <inertia ixx="0.333333" ixy="0" ixz="0" iyy="3.17708" iyz="0" izz="3.17708"/></inertial>
     <visual><origin xyz="0.37 0 0" rpy="0 1.570796 0"/><geometry><cylinder radius="0.09" length="0.7"/></geometry><material name="painter6_white"/></visual>
     <visual><origin xyz="0.75 0.03 0" rpy="0 0 0"/><geometry><box size="0.12 0.18 0.15"/></geometry><material name="painter6_orange"/></visual>
+    <collision><origin xyz="0.37 0 0" rpy="0 1.570796 0"/><geometry><cylinder radius="0.1" length="0.72"/></geometry></collision>
+    <collision><origin xyz="0.75 0.03 0" rpy="0 0 0"/><geometry><box size="0.14 0.2 0.17"/></geometry></collision>
   </link>
   <joint name="joint_4" type="revolute">
     <parent link="link_3"/><child link="link_4"/>
@@ -68,6 +79,7 @@
     <inertial><mass value="12"/><origin xyz="0.06 0 0.06"/>
       <inertia ixx="0.045" ixy="0" ixz="0" iyy="0.0549" iyz="0" izz="0.0549"/></inertial>
     <visual><origin xyz="0.03 -0.025 0.0519615" rpy="0 0.5235988 0"/><geometry><cylinder radius="0.07" length="0.16"/></geometry><material name="painter6_orange"/></visual>
+    <collision><origin xyz="0.03 -0.025 0.0519615" rpy="0 0.5235988 0"/><geometry><cylinder radius="0.08" length="0.18"/></geometry></collision>
   </link>
   <joint name="joint_5" type="revolute">
     <parent link="link_4"/><child link="link_5"/>
@@ -81,6 +93,10 @@
     <visual><origin xyz="-0.05 0 0.0866025" rpy="0 -0.5235988 0"/><geometry><box size="0.09 0.09 0.05"/></geometry><material name="painter6_dark"/></visual>
     <visual><origin xyz="-0.0025 0 0.168875" rpy="0 0.5235988 0"/><geometry><cylinder radius="0.035" length="0.19"/></geometry><material name="painter6_gun"/></visual>
     <visual><origin xyz="0.06 0 0.277128" rpy="0 0.5235988 0"/><geometry><cylinder radius="0.012" length="0.06"/></geometry><material name="painter6_dark"/></visual>
+    <collision><origin xyz="-0.025 0 0.0433013" rpy="0 -0.5235988 0"/><geometry><cylinder radius="0.065" length="0.12"/></geometry></collision>
+    <collision><origin xyz="-0.05 0 0.0866025" rpy="0 -0.5235988 0"/><geometry><box size="0.11 0.11 0.07"/></geometry></collision>
+    <collision><origin xyz="-0.0025 0 0.168875" rpy="0 0.5235988 0"/><geometry><cylinder radius="0.045" length="0.21"/></geometry></collision>
+    <collision><origin xyz="0.06 0 0.277128" rpy="0 0.5235988 0"/><geometry><cylinder radius="0.022" length="0.08"/></geometry></collision>
   </link>
   <joint name="joint_6" type="revolute">
     <parent link="link_5"/><child link="link_6"/>
