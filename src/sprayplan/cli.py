@@ -395,6 +395,7 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
     from .analysis.paint_report import write_paint_report
     from .painting.job import load_job
     from .painting.paint import check_spec, paint
+    from .painting.toolpath import check_coverage
 
     outputs = _outputs(args, [args.job])
     fmt = _format(args, outputs.get("out"))
@@ -407,6 +408,8 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
     program = result.program
     _refuse_violation(program, args.allow_violations)
     _refuse_unacceptable(lambda: check_spec(result), args.allow_violations)
+    if result.tool_path is not None:
+        _refuse_unacceptable(lambda: check_coverage(result.tool_path), args.allow_violations)
     if "out" in outputs:
         events = [(e.time, e.state) for e in program.trigger]
         write_trajectory(
@@ -433,6 +436,9 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
     summary = program.summary()
     print(f"job {job.name}: {job.robot.name}, {summary.strokes} strokes")
     print(summary.table())
+    if result.tool_path is not None:
+        print()
+        print(result.tool_path.table())
     print()
     print(result.settings_table())
     if result.film is not None:

@@ -163,7 +163,7 @@ def test_door_job_mesh_part(door: Job):
 # ---------------------------------------------------------------------- defaults and units
 def test_defaults_of_the_optional_blocks(tmp_path):
     job = load_job(write(tmp_path, MINIMAL))
-    assert job.raster.direction is Direction.HORIZONTAL
+    assert job.raster.direction is Direction.AUTO  # chosen by planning: horizontal on a panel
     assert job.raster.overspray == 0.10
     assert (job.gun.on_delay, job.gun.off_delay) == (0.0, 0.0)
     assert job.approach.clearance == 0.15

@@ -51,6 +51,7 @@ from ..scenario import (
 )
 from ..yamldoc import Reader, describe, read_document
 from .film import SprayPattern
+from .meshcheck import check_samples, estimate_samples
 from .part import MeshPart, Panel
 from .pitch import StrokeLayout, plan_layout, speed_for_thickness
 from .program import Approach, GunTiming
@@ -87,6 +88,9 @@ _BRUSH_OPTIONAL = (
     "target_thickness_um",
 )
 _PANEL_FIELDS = ("center", "normal", "up", "width", "height")
+_PART_FIELDS = ("panel", "mesh", "pose", "view_direction", "units", "coverage")
+#: Least share of the part's area the gun-on fans must reach (``part.coverage``).
+DEFAULT_COVERAGE = 0.98
 
 
 @dataclass(frozen=True)
@@ -130,6 +134,8 @@ class Job:
             spec, the speed that lays ``spec.thickness_um`` (at most ``limits.speed``).
         flow_given: the job gives ``brush.build_rate_um_s`` (the planner then sets the
             speed); otherwise the planner sets the build rate (calibrated on the part).
+        coverage: ``part.coverage``, the least share of the part's area some gun-on fan
+            footprint must reach (default 0.98; the film band is ``spec.coverage``).
     """
 
     name: str
@@ -150,6 +156,7 @@ class Job:
     layout: StrokeLayout | None = None
     paint_speed: float | None = None
     flow_given: bool = False
+    coverage: float = DEFAULT_COVERAGE
 
     @property
     def paint_limits(self) -> Limits:
@@ -179,7 +186,7 @@ def _number(rd: Reader, block: dict[str, Any], keys: list, name: str, unit: str,
 
 
 def _read_part(rd: Reader, value: object, base: Path) -> Panel | MeshPart:
-    part = rd.mapping(value, ["part"], (), ("panel", "mesh", "pose", "view_direction"))
+    part = rd.mapping(value, ["part"], (), _PART_FIELDS)
     has_panel, has_mesh = part.get("panel") is not None, part.get("mesh") is not None
     if has_panel == has_mesh:
         raise rd.fail(["part"], value, "give exactly one of panel: {...} or mesh: FILE")
@@ -205,7 +212,29 @@ def _read_part(rd: Reader, value: object, base: Path) -> Panel | MeshPart:
     view = None
     if part.get("view_direction") is not None:
         view = rd.numbers(part["view_direction"], ["part", "view_direction"], 3, "-", "x, y, z")
-    return MeshPart.load(base / Path(mesh).expanduser(), xyz, rpy, view)
+    units = "m"
+    if part.get("units") is not None:
+        units = rd.string(part["units"], ["part", "units"], "m, cm, mm or in")
+    return MeshPart.load(base / Path(mesh).expanduser(), xyz, rpy, view, units)
+
+
+def _read_coverage(rd: Reader, value: object) -> float:
+    """``part.coverage``: a share in (0, 1]."""
+    if not isinstance(value, dict) or value.get("coverage") is None:
+        return DEFAULT_COVERAGE
+    share = rd.number(value["coverage"], ["part", "coverage"], "-")
+    if share > 1.0:
+        raise rd.fail(["part", "coverage"], share, "must be a share in (0, 1]")
+    return share
+
+
+def _check_size(job: Job, step: float = 0.002) -> None:
+    """Refuse a mesh part whose path would exceed 5 M samples (before laying any stroke)."""
+    if isinstance(job.part, MeshPart):
+        estimate = estimate_samples(
+            job.part.facing_mesh, job.brush.pitch, step, job.raster.overspray
+        )
+        check_samples(estimate, job.part.source)
 
 
 def _read_spec(rd: Reader, value: object) -> Spec | None:
@@ -281,9 +310,9 @@ def _read_brush(
 
 def _read_raster(rd: Reader, value: object) -> Raster:
     if value is None:
-        return Raster()
+        return Raster("auto")
     r = rd.mapping(value, ["raster"], (), ("direction", "overspray", "edge_offset"))
-    direction: Any = "horizontal"
+    direction: Any = "auto"  # chosen by planning (horizontal on a panel)
     if r.get("direction") is not None:
         d = r["direction"]
         if isinstance(d, list):
@@ -294,7 +323,7 @@ def _read_raster(rd: Reader, value: object) -> Raster:
             raise rd.fail(
                 ["raster", "direction"],
                 d,
-                f"must be horizontal, vertical or [x, y, z], got {describe(d)}",
+                f"must be auto, horizontal, vertical or [x, y, z], got {describe(d)}",
             )
     overspray = _number(rd, r, ["raster"], "overspray", "m", positive=False)
     edge = _number(rd, r, ["raster"], "edge_offset", "m", positive=False)
@@ -371,8 +400,10 @@ def load_job(path: str | os.PathLike[str]) -> Job:
         layout=layout,
         paint_speed=paint_speed,
         flow_given=flow_given,
+        coverage=_read_coverage(rd, top["part"]),
     )
     # lay the strokes now: a fan wider than the part, a sliver-only mesh or a direction
     # along the normal is a job error, reported before any planning
+    _check_size(job)
     job.raster_path()
     return job

@@ -40,9 +40,9 @@ from .film import FilmFigures, SprayPattern, deposit, film_figures
 from .job import Job
 from .part import SurfaceGrid
 from .program import Program, ProgramPath, plan_program
-from .raster import join_strokes
 from .spec import SpecFigures, boundary_distance, spec_figures, spec_shortfall_message
-from .strokes import across_extent, part_strokes
+from .strokes import across_extent
+from .toolpath import ToolPath, plan_tool_path
 
 __all__ = [
     "Film",
@@ -167,12 +167,14 @@ class PaintResult:
         film: the film, or ``None`` if not computed.
         transfer: share of the paint leaving the gun that lands on the part (``None``
             without the film).
+        tool_path: the raster direction chosen (and those tried) and the coverage.
     """
 
     job: Job
     program: Program
     film: Film | None = None
     transfer: float | None = None
+    tool_path: ToolPath | None = None
 
     def to_dict(self) -> dict[str, object]:
         """The ``--json`` document: program figures, the gun's settings, film figures."""
@@ -187,6 +189,8 @@ class PaintResult:
             doc["edge_offset_m"] = self.job.raster.edge_offset
         if self.transfer is not None:
             doc["transfer_efficiency"] = self.transfer
+        if self.tool_path is not None:
+            doc.update(self.tool_path.to_dict())
         if self.film is not None:
             doc.update(self.film.to_dict())
         return doc
@@ -363,11 +367,14 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
     # The chain, one stage per module: part -> strokes -> raster -> program -> film -> spec.
     if progress is not None:
         progress("tool path", 0.0)
-    strokes = part_strokes(job.part, job.brush, job.raster)  # .strokes: planners per part
-    raster = join_strokes(strokes, job.brush)  # .raster: U-turns, one pose sequence
-    program = _program(job, raster, progress)  # .program: approach, look-ahead, retract
+    # .toolpath: strokes (.strokes) joined by U-turns (.raster), the program (.program:
+    # approach, look-ahead, retract) planned, per raster direction when it is auto
+    tool_path = plan_tool_path(
+        job.part, job.brush, job.raster, lambda r: _program(job, r, progress), job.coverage
+    )
+    raster, program = tool_path.path, tool_path.program
     if not with_film:
-        return PaintResult(job, program)
+        return PaintResult(job, program, tool_path=tool_path)
     grid = film_grid(job)  # .part: the surface points the film is computed on
 
     def film_progress(done: int, total: int) -> None:
@@ -404,7 +411,7 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
     ideal = ideal_film(program.program_path, job.paint_limits.speed, tr.dt, job.spray, grid)
     sprayed = job.spray.total_flux * float(np.count_nonzero(program.gun)) * tr.dt
     transfer = float(film @ grid.weights) / sprayed if sprayed > 0 else None
-    return PaintResult(job, program, make_film(job, grid, film, ideal), transfer)
+    return PaintResult(job, program, make_film(job, grid, film, ideal), transfer, tool_path)
 
 
 def _program(job: Job, raster, progress: Progress | None) -> Program:

@@ -124,6 +124,9 @@ class Direction(enum.Enum):
 
     HORIZONTAL = "horizontal"
     VERTICAL = "vertical"
+    #: chosen by planning (:func:`sprayplan.painting.toolpath.plan_tool_path`); laid out
+    #: alone (:meth:`Raster.axes`), it is horizontal
+    AUTO = "auto"
 
 
 @dataclass(frozen=True)
@@ -153,7 +156,7 @@ class Raster:
                 raise ScenarioError(
                     "raster.direction",
                     self.direction,
-                    "must be 'horizontal', 'vertical' or a vector [x, y, z]",
+                    "must be 'auto', 'horizontal', 'vertical' or a vector [x, y, z]",
                 ) from None
         elif not isinstance(d, Direction):
             try:
@@ -190,7 +193,7 @@ class Raster:
         Raises:
             ScenarioError: ``raster.direction`` is (nearly) along the normal.
         """
-        if self.direction is Direction.HORIZONTAL:
+        if self.direction in (Direction.HORIZONTAL, Direction.AUTO):
             d = np.asarray(right, dtype=float)
         elif self.direction is Direction.VERTICAL:
             d = np.asarray(up, dtype=float)
