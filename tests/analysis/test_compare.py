@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from scipy.spatial.transform import Rotation
 
 from sprayplan.analysis import compare, report
@@ -98,6 +99,17 @@ def test_torques_of_joints_1_to_3(run):
     assert "estimate" in result.torque_note
 
 
+def _rms(tau: np.ndarray) -> np.ndarray:
+    return np.sqrt((tau * tau).sum(axis=0) / len(tau))
+
+
+def _motor_torque(profile, factor: float) -> np.ndarray:
+    """Motor torque with the rotor inertia times ``factor``: the module's equation by hand."""
+    m = profile.model
+    joint = profile.tau_link + factor * profile.tau_armature + profile.tau_friction
+    return joint / (m.gear_ratio * m.efficiency)
+
+
 def test_motor_torques_of_every_method(run):
     result = run[0]
     assert result.motor is PAINTER6_MOTOR  # the built-in's model
@@ -111,7 +123,7 @@ def test_motor_torques_of_every_method(run):
         np.testing.assert_allclose(r.motor_rms[1], r.torque_rms[1] / 150.0, rtol=0.05)
     look, eq = result["lookahead"], result["linear-equal-time"]
     red = result.motor_reduction("linear-equal-time")
-    np.testing.assert_allclose(red, 1.0 - look.motors.rms / eq.motors.rms)
+    np.testing.assert_allclose(red, 1.0 - _rms(look.motors.tau) / _rms(eq.motors.tau), rtol=1e-12)
     assert red[0] > 0  # joint 1 (no gravity): the look-ahead needs less RMS torque
     assert "RMS motor-torque reduction" in result.table()
 
@@ -123,11 +135,13 @@ def test_sensitivity_sweeps_the_rotor_inertia(run):
     assert set(sens.reductions) == set(compare.METHODS) - {"lookahead"}
     assert tuple(sens.factors) == INERTIA_FACTORS
     np.testing.assert_allclose(sens.armature, PAINTER6_MOTOR.armature)
-    one = INERTIA_FACTORS.index(1.0)
+    look = result["lookahead"].motors
     for name, red in sens.reductions.items():
         assert red.shape == (len(INERTIA_FACTORS), 6)
-        np.testing.assert_allclose(red[one], result.motor_reduction(name), rtol=1e-12)
-        np.testing.assert_allclose(red[0], result.motor_reduction(name, inertia_factor=0.0))
+        base = result[name].motors
+        for k, factor in enumerate(INERTIA_FACTORS):  # 1 - RMS / RMS, by hand from the parts
+            want = 1.0 - _rms(_motor_torque(look, factor)) / _rms(_motor_torque(base, factor))
+            np.testing.assert_allclose(red[k], want, rtol=1e-10, atol=1e-12)
 
 
 def test_the_standin_holds_the_joint_limits_but_not_the_speed_or_the_path(run):
@@ -250,9 +264,17 @@ def test_a_failing_method_is_reported_not_raised(monkeypatch):
     assert "toppra failed" in result.table()
 
 
-def test_a_scenario_file_name_is_loaded():
-    result = compare.run_compare(str(SCENARIO))
+def test_a_scenario_file_name_is_loaded(tmp_path):
+    """A file name is read as that file: its name, its robot, its path (not some default)."""
+    from conftest import STROKE
+
+    path = tmp_path / "stroke_by_name.yaml"
+    path.write_text(yaml.safe_dump(STROKE))
+    result = compare.run_compare(str(path))
     assert result.methods == compare.METHODS
+    assert result.scenario == load_scenario(path).name
+    assert result.robot.name == STROKE["robot"]
+    assert result.joint_path.s[-1] == pytest.approx(0.4, abs=1e-12)  # the file's 0.4 m stroke
 
 
 def test_the_reference_is_marked_when_it_breaks_a_limit(run):

@@ -179,8 +179,11 @@ def test_reduction_sweep_shape_and_values(vertical):
     assert sweep.factors[0] == 0.0 and sweep.factors[-1] == 3.0 and len(sweep.factors) == 13
     assert tuple(sweep.factors) == INERTIA_FACTORS
     assert sweep.reductions["fast"].shape == (13, 1)
-    for k, f in enumerate(sweep.factors):
-        np.testing.assert_allclose(sweep.reductions["fast"][k], rms_reduction(a, b, f))
+    for k, f in enumerate(sweep.factors[::4]):  # a fresh inverse dynamics, rotor inertia x f
+        fa = motor_torques(vertical, _swing(vertical, freq=1.0), motor.scaled(f)).tau[:, 0]
+        fb = motor_torques(vertical, _swing(vertical, freq=1.6), motor.scaled(f)).tau[:, 0]
+        want = 1.0 - np.sqrt(np.mean(fa**2) / np.mean(fb**2))
+        assert sweep.reductions["fast"][4 * k, 0] == pytest.approx(want, rel=1e-9, abs=1e-12)
     # more reflected inertia: the torque is more inertial, the reduction tends to the
     # acceleration ratio; friction (the same for both) dilutes it less
     assert np.all(np.diff(sweep.reductions["fast"][:, 0]) > 0)

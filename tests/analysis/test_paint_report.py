@@ -124,3 +124,61 @@ def test_film_of_a_csv_without_paint_differs(outputs: Outputs, capsys):
     film = json.loads(js.read_text())
     assert film["film_mean_um"] < 0.8 * outputs.json["film_mean_um"]
     assert film["film_min_um"] == 0.0
+
+
+def _film_by_hand(csv: Path, spray, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """The film at ``points`` per µm/s of build rate, from the CSV by the module's equations.
+
+    Written out here from the docstring of :mod:`sprayplan.painting.film` (double-beta flux on
+    the reference plane, projected onto the surface, summed over the gun-on samples times dt)
+    with the gun poses from an FK of the URDF independent of pinocchio.
+    """
+    from _urdf_chain import UrdfChain
+
+    from sprayplan.kinematics.robots import urdf_path
+
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    names = [n for n in table.dtype.names if n.startswith("q_")]
+    q = np.column_stack([table[n] for n in names])
+    on = table["gun"] > 0.5
+    dt = float(np.median(np.diff(table["t"])))
+    chain = UrdfChain(urdf_path("painter6"))
+    poses = np.array([chain.fk(qk, "gun_tip") for qk in q[on]])
+    tip, g, e = poses[:, :3, 3], poses[:, :3, 2], poses[:, :3, 0]
+    a, b, h = spray.fan_width / 2, spray.fan_depth / 2, spray.standoff
+    out = np.zeros(len(points))
+    for i, (p, n) in enumerate(zip(points, normals, strict=True)):
+        d = p - tip
+        along = np.einsum("ij,ij->i", d, g)  # (P - T).g
+        facing = -np.einsum("ij,j->i", d, n)  # (T - P).n
+        ok = (along > 0) & (facing > 0)
+        r = d * (h / np.where(ok, along, 1.0))[:, None]
+        x = np.einsum("ij,ij->i", r, e)
+        y = np.einsum("ij,ij->i", r, np.cross(g, e))
+        u = 1.0 - x**2 / a**2
+        inside = ok & (u > 0)
+        v = 1.0 - y**2 / (b**2 * np.where(inside, u, 1.0))
+        inside &= v > 0
+        shape = np.abs(u) ** (spray.beta_width - 1) * np.abs(v) ** (spray.beta_depth - 1)
+        f = np.where(inside, shape, 0.0)
+        out[i] = np.sum(f * h**2 * facing / np.where(ok, along, 1.0) ** 3) * dt
+    return out
+
+
+def test_film_map_is_the_deposition_model_by_hand(outputs: Outputs):
+    """A few points of the film map against the model's equations, written out in the test."""
+    from sprayplan.painting.job import load_job
+
+    spray = load_job(JOBS / "panel.yaml").spray
+    with np.load(outputs.map) as data:
+        film, points, normals = data["film_um"], data["points"], data["normals"]
+    pick = np.flatnonzero(film > 0)[:: max(1, int(np.sum(film > 0)) // 12)][:12]
+    pick = np.append(pick, np.flatnonzero(film == 0)[:2])
+    by_hand = _film_by_hand(outputs.csv, spray, points[pick], normals[pick])
+    painted = film[pick] > 0
+    assert painted.sum() >= 10 and np.all(by_hand[~painted] == 0.0)
+    rate = film[pick][painted] / by_hand[painted]  # the build rate the job was planned at
+    print(f"build rate {rate[0]:.6g} um/s, spread {np.ptp(rate) / rate[0]:.2e}")
+    np.testing.assert_allclose(rate, rate[0], rtol=1e-9)
+    if "build_rate_um_s" in outputs.json:
+        assert rate[0] == pytest.approx(outputs.json["build_rate_um_s"], rel=1e-9)

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from _urdf_chain import UrdfChain
 
 from sprayplan.analysis import view
 from sprayplan.analysis.view import (
@@ -37,6 +38,7 @@ from sprayplan.analysis.view import (
 )
 from sprayplan.errors import OutputError
 from sprayplan.kinematics.robot import Robot
+from sprayplan.kinematics.robots import urdf_path
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = [
@@ -464,6 +466,18 @@ def test_the_view_plays_in_chromium(robot, motion, panel, tmp_path):
             )
             pose3 = page.evaluate("window.sprayplanView.robotPose()")
             assert np.max(np.abs(np.subtract(pose3["tcp"], robot.fk_positions(q[-1])[0]))) < 1e-9
+
+            # every frame: the gun tip each frame of the page hands plotly (the drawn one at
+            # the frames shown above) is the forward kinematics of that frame's joints, by an
+            # FK of the URDF written out independently of pinocchio (tests/_urdf_chain.py);
+            # drawing all 240 frames in software WebGL would take 2.5 minutes
+            payload = _payload(html.read_text())
+            at = payload["frames"][0]["traces"].index(payload["view"]["tcp_trace"])
+            tips = [[_array(f["data"][at][c])[0] for c in "xyz"] for f in payload["frames"]]
+            chain = UrdfChain(urdf_path("painter6"))
+            want = np.array([chain.fk(q[k], "gun_tip")[:3, 3] for k in samples])
+            assert len(tips) == n_frames == len(want)
+            assert np.max(np.abs(np.subtract(tips, want))) < 1e-9
 
             page.screenshot(path=str(tmp_path / "view.png"), full_page=True)
         finally:

@@ -121,7 +121,7 @@ def _record(name: str, value: float) -> None:
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
 @given(scenarios())
-def test_every_limit_holds_on_random_paths(case):
+def _every_limit_holds(case):
     name, pts, rpy, speed, acc, jerk = case
     robot = _robot(name)
     path = CartesianPath(pts, Rotation.from_euler("xyz", rpy, degrees=True))
@@ -168,8 +168,15 @@ def _report_worst():
             (out / "fuzz_worst.json").write_text(json.dumps({**WORST, **COUNTS}, indent=2) + "\n")
 
 
-def test_the_draws_were_mostly_reachable_and_covered_every_robot():
-    """Runs after the property test (file order): rejected draws are counted, not dropped."""
+def test_every_limit_holds_on_random_paths():
+    """Every draw planned holds every limit; rejected draws are counted, not dropped.
+
+    One test: the counts checked are those of this run of the draws, whatever else runs.
+    """
+    WORST.clear()
+    PER_ROBOT.clear()
+    COUNTS.update(planned=0, ik_rejected=0)
+    _every_limit_holds()
     assert COUNTS["planned"] > 0
     assert COUNTS["ik_rejected"] <= 0.25 * (COUNTS["planned"] + COUNTS["ik_rejected"]), COUNTS
     for name in ROBOT_NAMES:
