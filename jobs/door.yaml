@@ -2,7 +2,7 @@
 # toward painter6, painted with horizontal strokes sliced from the mesh (tools/gen_door.py).
 robot: painter6
 seed_q_deg: [0, 30, 0, -40, 60, -40]
-home_q_deg: [0, 30, 0, -40, 60, -40]
+home_q_deg: [0, 0, 10, -40, 60, -40]   # the program starts and ends here, at rest, clear of the part
 part:
   mesh: door.stl             # metres, relative to this file
 brush:

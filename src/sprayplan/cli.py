@@ -407,6 +407,7 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
         progress.close()
     program = result.program
     _refuse_violation(program, args.allow_violations)
+    _refuse_unacceptable(program.check_clearance, args.allow_violations)
     _refuse_unacceptable(lambda: check_spec(result), args.allow_violations)
     if result.tool_path is not None:
         _refuse_unacceptable(lambda: check_coverage(result.tool_path), args.allow_violations)

@@ -29,7 +29,8 @@ JOBS = Path(__file__).parents[2] / "jobs"
 DOOR_STL = JOBS / "door.stl"
 PANEL_JOB = yaml.safe_load((JOBS / "panel.yaml").read_text())
 DOOR_JOB = yaml.safe_load((JOBS / "door.yaml").read_text())
-HOME_DEG = [0, 30, 0, -40, 60, -40]
+SEED_DEG = [0, 30, 0, -40, 60, -40]
+HOME_DEG = [0, 0, 10, -40, 60, -40]  # clear of the panel (issue 19)
 
 #: the smallest job: only the required fields
 MINIMAL = {
@@ -141,7 +142,7 @@ def test_panel_job_raster_gun_approach_limits(panel: Job):
 
 
 def test_panel_job_joint_positions_in_radians(panel: Job):
-    np.testing.assert_allclose(panel.seed_q, np.radians(HOME_DEG), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(panel.seed_q, np.radians(SEED_DEG), rtol=0, atol=1e-15)
     np.testing.assert_allclose(panel.home_q, np.radians(HOME_DEG), rtol=0, atol=1e-15)
 
 

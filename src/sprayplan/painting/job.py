@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cell import Cell, cell_from_mapping
 from ..errors import ScenarioError
 from ..kinematics.robot import Robot
 from ..planning.limits import Limits
@@ -77,6 +78,7 @@ _TOP_OPTIONAL = (
     "output_dt",
     "film",
     "spec",
+    "cell",
 )
 _BRUSH_REQUIRED = ("fan_width", "standoff")
 _BRUSH_OPTIONAL = (
@@ -134,6 +136,8 @@ class Job:
             spec, the speed that lays ``spec.thickness_um`` (at most ``limits.speed``).
         flow_given: the job gives ``brush.build_rate_um_s`` (the planner then sets the
             speed); otherwise the planner sets the build rate (calibrated on the part).
+        cell: the floor and obstacles around the part, and the clearance every body keeps
+            (``cell:``; the defaults without it: 20 mm, no floor, no obstacles).
         coverage: ``part.coverage``, the least share of the part's area some gun-on fan
             footprint must reach (default 0.98; the film band is ``spec.coverage``).
     """
@@ -157,6 +161,7 @@ class Job:
     paint_speed: float | None = None
     flow_given: bool = False
     coverage: float = DEFAULT_COVERAGE
+    cell: Cell = Cell()
 
     @property
     def paint_limits(self) -> Limits:
@@ -235,6 +240,19 @@ def _check_size(job: Job, step: float = 0.002) -> None:
             job.part.facing_mesh, job.brush.pitch, step, job.raster.overspray
         )
         check_samples(estimate, job.part.source)
+
+
+def _read_cell(rd: Reader, value: object, base: Path) -> Cell:
+    if value is None:
+        return Cell()
+    try:
+        return cell_from_mapping(value, base)
+    except ScenarioError as exc:  # name the line in the job file, as every other field
+        keys: list = []
+        for part in str(exc.field).replace("]", "").replace("[", ".").split("."):
+            if part:
+                keys.append(int(part) if part.isdigit() else part)
+        raise rd.fail(keys, exc.value, exc.reason) from None
 
 
 def _read_spec(rd: Reader, value: object) -> Spec | None:
@@ -369,6 +387,7 @@ def load_job(path: str | os.PathLike[str]) -> Job:
     part = _read_part(rd, top["part"], base)
     raster = _read_raster(rd, top.get("raster"))
     spec = _read_spec(rd, top.get("spec"))
+    cell = _read_cell(rd, top.get("cell"), base)
     brush, spray, raster, layout, paint_speed, flow_given = _read_brush(
         rd, top["brush"], limits, spec, part, raster
     )
@@ -401,6 +420,7 @@ def load_job(path: str | os.PathLike[str]) -> Job:
         paint_speed=paint_speed,
         flow_given=flow_given,
         coverage=_read_coverage(rd, top["part"]),
+        cell=cell,
     )
     # lay the strokes now: a fan wider than the part, a sliver-only mesh or a direction
     # along the normal is a job error, reported before any planning

@@ -36,6 +36,7 @@ import pinocchio as pin
 
 from ..errors import AcceptanceError
 from ..kinematics.robot import Robot
+from .clearance import check_home, collision_model
 from .film import FilmFigures, SprayPattern, deposit, film_figures
 from .job import Job
 from .part import SurfaceGrid
@@ -415,7 +416,9 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
 
 
 def _program(job: Job, raster, progress: Progress | None) -> Program:
-    """The whole program over ``raster`` at the job's paint speed."""
+    """The whole program over ``raster`` at the job's paint speed, checked in its cell."""
+    cm = collision_model(job)  # .clearance: the robot, the part and the cell
+    check_home(job, cm)
     return plan_program(
         job.robot,
         raster,
@@ -426,6 +429,7 @@ def _program(job: Job, raster, progress: Progress | None) -> Program:
         approach=job.approach,
         gun=job.gun,
         progress=progress,
+        collision=cm,
     )
 
 

@@ -21,6 +21,15 @@ raster's paint spans, over the part); the trigger is commanded earlier by the gu
 included (positions too); the TCP speed limit is the painting speed and applies to the
 Cartesian part, where the gun can paint. Where the joined output breaks a limit at a
 junction, the joint moves are re-planned with 10 % lower limits (a few times at most).
+
+With a collision model (:mod:`sprayplan.cell`, built for a job by :mod:`.clearance`), the whole
+output is checked against it, every sample and the motion between them. A joint move that
+collides is re-routed: OMPL finds joint-space via points around the obstacle, and the move
+runs straight between them, each leg jerk-limited from rest to rest (Ruckig, one degree of
+freedom along the leg, so the robot stays on the segments OMPL validated); a re-routed
+approach ends at rest at the start of the lead-in and the robot runs the lead-in (and, at the
+end, the lead-out). A stroke or a U-turn that collides cannot be re-routed without changing
+the paint: :meth:`Program.check_clearance` reports it.
 """
 
 from __future__ import annotations
@@ -33,7 +42,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..errors import IKError, LimitViolation, PlanningError, ScenarioError
+from ..cell import ClearanceReport, CollisionModel, check_motion, reroute
+from ..errors import AcceptanceError, IKError, LimitViolation, PlanningError, ScenarioError
 from ..kinematics.path import CartesianPath
 from ..kinematics.robot import Robot
 from ..planning.limits import Limits
@@ -167,6 +177,8 @@ class ProgramSummary:
         worst_joint: limit name -> joint with the worst ratio (``None`` for the TCP speed).
         slow_downs: where the gun slows down over the part (empty when it never does).
         planning_time: wall time of the planning [s].
+        clearance: the collision check of the whole output, or ``None`` (none was made).
+        rerouted: the joint moves re-routed around an obstacle.
     """
 
     strokes: int
@@ -180,6 +192,8 @@ class ProgramSummary:
     worst_joint: dict[str, str | None]
     slow_downs: tuple[SlowDown, ...]
     planning_time: float
+    clearance: ClearanceReport | None = None
+    rerouted: tuple[str, ...] = ()
 
     def table(self) -> str:
         """The figures as a plain-text table (units in the row labels)."""
@@ -212,6 +226,19 @@ class ProgramSummary:
                 )
         else:
             lines += ["", "no slow-down over the part: the gun runs at speed wherever it paints"]
+        c = self.clearance
+        if c is not None:
+            lines.append("")
+            where = ""
+            if c.closest is not None:
+                k = c.closest
+                where = f": {k.body_a} to {k.body_b} at t = {k.time:.3f} s"
+            state = "collision free" if c.collision_free else "COLLISION"
+            lines.append(f"clearance: {state}; least {c.min_clearance_m * 1000:.1f} mm{where}")
+            lines.append("(every output sample and the motion between them; gun to part while")
+            lines.append(" painting excepted down to the standoff)")
+            if self.rerouted:
+                lines.append(f"re-routed around the cell: {', '.join(self.rerouted)}")
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, object]:
@@ -237,6 +264,21 @@ class ProgramSummary:
                 for d in self.slow_downs
             ],
             "planning_time_s": self.planning_time,
+            **self._clearance_dict(),
+        }
+
+    def _clearance_dict(self) -> dict[str, object]:
+        c = self.clearance
+        if c is None:
+            return {}
+        closest = None
+        if c.closest is not None:
+            closest = {"bodies": [c.closest.body_a, c.closest.body_b], "t": c.closest.time}
+        return {
+            "collision_free": c.collision_free,
+            "min_clearance_m": c.min_clearance_m,
+            "closest": closest,
+            "rerouted_moves": len(self.rerouted),
         }
 
 
@@ -287,6 +329,9 @@ class Program:
             (0 inside).
         segments: ``approach``, ``path``, ``retract`` -> (first, last) output sample index.
         timings: planning time per stage [s].
+        clearance: the collision check of the whole output (``None``: no collision model).
+        rerouted: the joint moves re-routed around an obstacle (``"approach"``,
+            ``"retract"``).
     """
 
     trajectory: Trajectory
@@ -302,6 +347,40 @@ class Program:
     position_excess: np.ndarray
     segments: dict[str, tuple[int, int]]
     timings: dict[str, float] = field(default_factory=dict)
+    clearance: ClearanceReport | None = None
+    rerouted: tuple[str, ...] = ()
+
+    def check_clearance(self) -> None:
+        """Raise :class:`AcceptanceError` (exit 3) when the program hits or grazes something.
+
+        The message names the segment (the stroke, or the joint move), where the TCP is,
+        when, and the two bodies.
+        """
+        rep = self.clearance
+        if rep is None or rep.collision_free:
+            return
+        o = min(rep.offences, key=lambda o: o.distance_m - o.required_m)
+        k = o.first_index
+        if self.stroke[k] > 0:
+            where = f"stroke {self.stroke[k]}"
+        else:
+            seg = next(n for n, (a, b) in self.segments.items() if a <= k <= b)
+            where = {"path": "a turn or the lead-in/out", "approach": "the approach"}.get(
+                seg, "the retract"
+            )
+            if seg == "path":
+                after = self.stroke[: k + 1][self.stroke[: k + 1] > 0]
+                where = f"the turn after stroke {after[-1]}" if len(after) else "the lead-in"
+        p = self.trajectory.position[k]
+        raise AcceptanceError(
+            "clearance",
+            o.distance_m,
+            o.required_m,
+            f"collision on {where} at t = {o.t_start:.3f} s, TCP at ({p[0]:.3f}, {p[1]:.3f}, "
+            f"{p[2]:.3f}) m: {o.body_a} and {o.body_b} {o.distance_m * 1000:.1f} mm apart, "
+            f"{o.required_m * 1000:.0f} mm required"
+            + (" (between two samples)" if o.between_samples else ""),
+        )
 
     def summary(self) -> ProgramSummary:
         """The program's figures."""
@@ -323,6 +402,8 @@ class Program:
             worst_joint=who,
             slow_downs=self._slow_downs(),
             planning_time=float(sum(self.timings.values())),
+            clearance=self.clearance,
+            rerouted=self.rerouted,
         )
 
     def _slow_downs(self) -> tuple[SlowDown, ...]:
@@ -516,6 +597,44 @@ def _ruckig_move(
     return samples
 
 
+def _line_moves(
+    via: np.ndarray, limits: Limits, jerk: np.ndarray, scale: float, dt: float
+) -> np.ndarray:
+    """Samples (N + 1, n) along the straight joint segments through ``via`` (m, n).
+
+    Each leg runs from rest to rest, time-optimal and jerk-limited along the leg (Ruckig on
+    the leg's parameter, its limits the tightest of every joint's over its share of the leg),
+    so every sample lies on the segment; the legs' ends are the via points exactly.
+    """
+    from ruckig import DurationDiscretization, InputParameter, Result, Ruckig
+    from ruckig import Trajectory as RuckigTrajectory
+
+    out = [via[:1]]
+    for a, b in zip(via[:-1], via[1:], strict=True):
+        d = np.abs(b - a)
+        if d.max() <= 0.0:
+            continue
+        moving = d > 0
+        otg = Ruckig(1, dt)
+        inp = InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+        inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
+        inp.max_velocity = [scale * float(np.min(limits.joint_velocity[moving] / d[moving]))]
+        inp.max_acceleration = [
+            scale * float(np.min(limits.joint_acceleration[moving] / d[moving]))
+        ]
+        inp.max_jerk = [scale * float(np.min(jerk[moving] / d[moving]))]
+        inp.duration_discretization = DurationDiscretization.Discrete
+        traj = RuckigTrajectory(1)
+        if otg.calculate(inp, traj) not in (Result.Working, Result.Finished):
+            raise PlanningError("a re-routed joint move could not be timed (Ruckig)")
+        steps = int(round(traj.duration / dt))
+        u = np.array([traj.at_time(min(k * dt, traj.duration))[0][0] for k in range(1, steps + 1)])
+        u[-1] = 1.0
+        out.append(a + np.clip(u, 0.0, 1.0)[:, None] * (b - a))
+    return np.vstack(out)
+
+
 def _state(traj: Trajectory, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return traj.q[k], traj.qd[k], traj.qdd[k]
 
@@ -527,82 +646,32 @@ def _position_excess(robot: Robot, q: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- plan
-def plan_program(
-    robot: Robot,
-    raster: RasterPath,
-    limits: Limits,
-    settings: PlannerSettings | None = None,
-    *,
-    home_q: np.ndarray | None = None,
-    seed_q: np.ndarray | None = None,
-    approach: Approach | None = None,
-    gun: GunTiming | None = None,
-    progress: Callable[[str, float], None] | None = None,
-) -> Program:
-    """Plan a whole paint program, from ``home_q`` at rest back to it.
+def _join(robot, tr, prog, limits, home, jerk, settings, dt, k_in0, k_out0, via_in, via_out):
+    """The whole program's samples: the joint moves joined to the path, within every limit.
 
-    Args:
-        robot: the robot, its TCP frame at the gun tip.
-        raster: the joined strokes (:func:`~sprayplan.painting.raster.join_strokes`).
-        limits: TCP (painting) speed and joint limits.
-        settings: planner settings.
-        home_q: (n,) where the program starts and ends [rad]; the robot's home if ``None``.
-        seed_q: (n,) IK seed for the first point of the Cartesian part [rad]; ``home_q`` if
-            ``None``.
-        approach: clearance, lead-in, blend.
-        gun: trigger lead and lag.
-        progress: optional callback ``progress(stage, fraction_done)``.
+    Without via points the approach and the retract are Ruckig's time-optimal moves joining
+    the path in motion at the clearance points (``k_in0``, ``k_out0``); with them, straight
+    legs through the vias (:func:`_line_moves`) to the path's first sample and from its last,
+    both at rest. Where the joined output breaks a limit, the moves are planned again with
+    10 % lower limits, :data:`_RETRIES` times at most.
 
     Returns:
-        The program, every limit checked on its output.
-
-    Raises:
-        IKError: a point of the program cannot be reached (``waypoint_index`` is then the
-            index of the nearest program point; the message names the stroke).
-        PlanningError: the limits cannot all be met.
+        ``(q, s, whole, check, excess, n_in, n_path)``.
     """
-    settings = settings or PlannerSettings()
-    approach = approach or Approach()
-    gun = gun or GunTiming()
-    home = robot.home if home_q is None else np.asarray(home_q, dtype=float)
-    seed = home if seed_q is None else np.asarray(seed_q, dtype=float)
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-    prog = program_path(raster, approach)
-    timings["program path"] = time.perf_counter() - clock
-    try:
-        path_plan = plan(robot, prog.path, limits, settings, seed, progress)
-    except IKError as exc:
-        raise IKError(
-            exc.sample_index,
-            exc.arc_length,
-            exc.waypoint_index,
-            exc.residual,
-            exc.cause,
-            exc.joint,
-            exc.detail,
-            place=f"IK failed {_place(prog, exc.arc_length)}",
-        ) from None
-    timings.update({f"path: {k}": v for k, v in path_plan.timings.items()})
-
-    clock = time.perf_counter()
-    tr = path_plan.trajectory
-    dt = tr.dt
-    k_in = int(np.searchsorted(tr.s, prog.clearance_s[0], side="left"))
-    k_out = int(np.searchsorted(tr.s, prog.clearance_s[1], side="right")) - 1
-    if not 2 <= k_in < k_out <= len(tr.s) - 3:
-        raise PlanningError("the program path is too short to join the joint moves to it")
-    jerk = (
-        limits.joint_jerk
-        if limits.joint_jerk is not None
-        else 2.0 * limits.joint_acceleration / settings.time_window
-    )
     zero = np.zeros(robot.n_joints)
     last_error = None
+    k_in = k_in0 if via_in is None else 0
+    k_out = k_out0 if via_out is None else len(tr.s) - 1
     for attempt in range(_RETRIES + 1):
         scale = settings.margin * 0.9**attempt
-        move_in = _ruckig_move(home, zero, zero, *_state(tr, k_in), limits, jerk, scale, dt)
-        move_out = _ruckig_move(*_state(tr, k_out), home, zero, zero, limits, jerk, scale, dt)
+        if via_in is None:
+            move_in = _ruckig_move(home, zero, zero, *_state(tr, k_in), limits, jerk, scale, dt)
+        else:
+            move_in = _line_moves(via_in, limits, jerk, scale, dt)
+        if via_out is None:
+            move_out = _ruckig_move(*_state(tr, k_out), home, zero, zero, limits, jerk, scale, dt)
+        else:
+            move_out = _line_moves(via_out, limits, jerk, scale, dt)
         # home is repeated at both ends: the finite-difference velocity is zero there, as
         # on a plan's own rest samples
         q = np.vstack(
@@ -645,8 +714,124 @@ def plan_program(
             f"the joint moves to and from home break a limit where they join the path "
             f"(worst ratio {worst:.4f} after {_RETRIES} re-plans with lower limits)"
         )
-    timings["joint moves"] = time.perf_counter() - clock
+    return q, s, whole, check, excess, n_in, n_path
 
+
+def plan_program(
+    robot: Robot,
+    raster: RasterPath,
+    limits: Limits,
+    settings: PlannerSettings | None = None,
+    *,
+    home_q: np.ndarray | None = None,
+    seed_q: np.ndarray | None = None,
+    approach: Approach | None = None,
+    gun: GunTiming | None = None,
+    progress: Callable[[str, float], None] | None = None,
+    collision: CollisionModel | None = None,
+) -> Program:
+    """Plan a whole paint program, from ``home_q`` at rest back to it.
+
+    Args:
+        robot: the robot, its TCP frame at the gun tip.
+        raster: the joined strokes (:func:`~sprayplan.painting.raster.join_strokes`).
+        limits: TCP (painting) speed and joint limits.
+        settings: planner settings.
+        home_q: (n,) where the program starts and ends [rad]; the robot's home if ``None``.
+        seed_q: (n,) IK seed for the first point of the Cartesian part [rad]; ``home_q`` if
+            ``None``.
+        approach: clearance, lead-in, blend.
+        gun: trigger lead and lag.
+        progress: optional callback ``progress(stage, fraction_done)``.
+        collision: the robot in its cell (:func:`~sprayplan.painting.clearance.collision_model`):
+            the output is checked against it and the joint moves re-routed where they
+            collide; ``None``: no collision check.
+
+    Returns:
+        The program, every limit checked on its output (and its clearance, with a
+        collision model).
+
+    Raises:
+        IKError: a point of the program cannot be reached (``waypoint_index`` is then the
+            index of the nearest program point; the message names the stroke).
+        PlanningError: the limits cannot all be met.
+    """
+    settings = settings or PlannerSettings()
+    approach = approach or Approach()
+    gun = gun or GunTiming()
+    home = robot.home if home_q is None else np.asarray(home_q, dtype=float)
+    seed = home if seed_q is None else np.asarray(seed_q, dtype=float)
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    prog = program_path(raster, approach)
+    timings["program path"] = time.perf_counter() - clock
+    try:
+        path_plan = plan(robot, prog.path, limits, settings, seed, progress)
+    except IKError as exc:
+        raise IKError(
+            exc.sample_index,
+            exc.arc_length,
+            exc.waypoint_index,
+            exc.residual,
+            exc.cause,
+            exc.joint,
+            exc.detail,
+            place=f"IK failed {_place(prog, exc.arc_length)}",
+        ) from None
+    timings.update({f"path: {k}": v for k, v in path_plan.timings.items()})
+
+    clock = time.perf_counter()
+    tr = path_plan.trajectory
+    dt = tr.dt
+    k_in = int(np.searchsorted(tr.s, prog.clearance_s[0], side="left"))
+    k_out = int(np.searchsorted(tr.s, prog.clearance_s[1], side="right")) - 1
+    if not 2 <= k_in < k_out <= len(tr.s) - 3:
+        raise PlanningError("the program path is too short to join the joint moves to it")
+    jerk = (
+        limits.joint_jerk
+        if limits.joint_jerk is not None
+        else 2.0 * limits.joint_acceleration / settings.time_window
+    )
+    via_in = via_out = None  # via points of a re-routed approach / retract
+    rerouted: list[str] = []
+    report = None
+    for _ in range(3):  # plan the joint moves; re-route those that collide; again
+        joined = _join(
+            robot, tr, prog, limits, home, jerk, settings, dt, k_in, k_out, via_in, via_out
+        )
+        q, s, whole, check, excess, n_in, n_path = joined
+        if collision is None:
+            break
+        clock_c = time.perf_counter()
+        on = np.zeros(len(q), dtype=bool)
+        on[n_in : n_in + n_path] = prog.gun_on(s[n_in : n_in + n_path])
+        report = check_motion(collision, q, on, whole.t)
+        timings["collision check"] = timings.get("collision check", 0.0) + (
+            time.perf_counter() - clock_c
+        )
+        if report.collision_free:
+            break
+        first_path, last_path = n_in, n_in + n_path - 1
+        hit_in = via_in is None and any(o.first_index < first_path for o in report.offences)
+        hit_out = via_out is None and any(o.last_index > last_path for o in report.offences)
+        if not (hit_in or hit_out):
+            break  # on the path (or a re-routed move still collides): reported as it is
+        clock_c = time.perf_counter()
+        lo, hi = robot.q_lower, robot.q_upper
+        try:
+            if hit_in:
+                via_in = reroute(collision, home, tr.q[0], lo, hi)
+                rerouted.append("approach")
+            if hit_out:
+                via_out = reroute(collision, tr.q[-1], home, lo, hi)
+                rerouted.append("retract")
+        except PlanningError:
+            break  # no way round: the report stands
+        finally:
+            timings["re-route"] = timings.get("re-route", 0.0) + time.perf_counter() - clock_c
+    spent = timings.get("collision check", 0.0) + timings.get("re-route", 0.0)
+    timings["joint moves"] = time.perf_counter() - clock - spent
+    t = whole.t
     segments = {
         "approach": (0, n_in),
         "path": (n_in, n_in + n_path - 1),
@@ -684,6 +869,8 @@ def plan_program(
         position_excess=excess,
         segments=segments,
         timings=timings,
+        clearance=report,
+        rerouted=tuple(rerouted),
     )
 
 

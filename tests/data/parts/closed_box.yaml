@@ -1,7 +1,7 @@
 # Generated part closed_box (tools/gen_parts.py writes closed_box.stl beside this file), painted by painter6.
 robot: painter6
 seed_q_deg: [0, 30, 0, -40, 60, -40]
-home_q_deg: [0, 30, 0, -40, 60, -40]
+home_q_deg: [0, 0, 10, -40, 60, -40]
 part:
   mesh: closed_box.stl
   view_direction: [-1, 0, 0]   # a closed body: paint the side facing the robot

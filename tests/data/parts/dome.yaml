@@ -1,7 +1,7 @@
 # Generated part dome (tools/gen_parts.py writes dome.stl beside this file), painted by painter6.
 robot: painter6
 seed_q_deg: [0, 30, 0, -40, 60, -40]
-home_q_deg: [0, 30, 0, -40, 60, -40]
+home_q_deg: [0, 0, 10, -40, 60, -40]
 part:
   mesh: dome.stl
 brush: {fan_width: 0.25, standoff: 0.20, overlap: 0.5, target_thickness_um: 30}
