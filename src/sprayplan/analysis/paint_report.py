@@ -145,8 +145,12 @@ def plot_film_maps(
     file: Path,
     row_height: float = 2.6,
     title: str = "",
+    band: tuple[float, float] | None = None,
 ) -> Path:
-    """Film heat maps over one grid, one row each (title, (P,) film [um]), one colour scale."""
+    """Film heat maps over one grid, one row each (title, (P,) film [um]), one colour scale.
+
+    With ``band`` (low, high) [um], its edges are drawn as contours (a spec's band).
+    """
     lo = min(float(np.nanmin(m)) for _, m in maps)
     hi = max(float(np.nanmax(m)) for _, m in maps)
     uv = grid.uv
@@ -170,6 +174,15 @@ def plot_film_maps(
             aspect="equal",
             interpolation="nearest",
         )
+        if band is not None:
+            ax.contour(
+                grid.to_image(values),
+                levels=sorted(band),
+                colors=["#1f77b4", "#2ca02c"],
+                linewidths=0.8,
+                origin="lower",
+                extent=extent,
+            )
         ax.set_title(label, fontsize=9)
         ax.set_ylabel("up [m]")
     axes[-1].set_xlabel("along the surface [m]")
@@ -180,12 +193,51 @@ def plot_film_maps(
     return file
 
 
-def plot_film(film: Film, file: Path, title: str = "") -> Path:
-    """Film heat maps: the trajectory's and, when known, the ideal gun's, one colour scale."""
+def plot_film(film: Film, file: Path, title: str = "", spec=None) -> Path:
+    """Film heat maps: the trajectory's and, when known, the ideal gun's, one colour scale.
+
+    With a ``spec`` (:class:`~sprayplan.painting.spec.Spec`), the band's edges are marked
+    (blue: its low end, green: its high end).
+    """
     maps = [("trajectory: film thickness [um]", film.film_um)]
     if film.ideal_um is not None:
         maps.append(("ideal constant-speed gun: film thickness [um]", film.ideal_um))
-    return plot_film_maps(film.grid, maps, file, title=title)
+    band = None if spec is None else (spec.low_um, spec.high_um)
+    if band is not None:
+        title = title or (
+            f"spec {spec.thickness_um:g} um +-{100 * spec.tolerance:g} %: band edges "
+            "(blue low, green high)"
+        )
+    return plot_film_maps(film.grid, maps, file, title=title, band=band)
+
+
+def plot_tradeoff(result: PaintResult, file: Path) -> Path | None:
+    """Cycle time against the share of the part in the spec's band, for the layouts tried.
+
+    The stroke counts the planner tried (:func:`~sprayplan.painting.pitch.place_strokes`),
+    each at its 1-D predicted share, their cycle time scaled from the planned program's by
+    the stroke count; the chosen layout at its planned cycle time and computed share.
+    ``None`` when the job has no spec (nothing was traded).
+    """
+    job, film = result.job, result.film
+    lay = job.layout
+    if lay is None or not lay.tried or film is None or film.spec is None:
+        return None
+    cycle = result.program.trajectory.duration
+    n = np.array([t[0] for t in lay.tried], dtype=float)
+    share = np.array([t[1] for t in lay.tried])
+    fig = _figure(6, 4)
+    ax = fig.add_subplot()
+    ax.plot(cycle * n / lay.n_strokes, 100 * share, "o--", label="stroke counts tried (1-D film)")
+    for ni, x, y in zip(n, cycle * n / lay.n_strokes, 100 * share, strict=True):
+        ax.annotate(f"{int(ni)}", (x, y), textcoords="offset points", xytext=(4, -10), fontsize=8)
+    ax.plot([cycle], [100 * film.spec.spec_share], "r*", ms=12, label="planned (computed film)")
+    ax.axhline(100 * job.spec.coverage, color="#888888", ls=":", label="spec coverage")
+    ax.set_xlabel("cycle time [s] (tried: scaled by the stroke count)")
+    ax.set_ylabel("part's area in the spec's band [%]")
+    ax.legend(fontsize=8)
+    fig.savefig(file)
+    return file
 
 
 def plot_film_section(film: Film, file: Path) -> Path:
@@ -295,14 +347,19 @@ def write_paint_report(result: PaintResult, directory: str | os.PathLike[str]) -
             "<h2>Joints</h2><img src='joints.png' alt='joints'>",
         ]
         if film is not None:
-            plot_film(film, out / "film.png")
+            plot_film(film, out / "film.png", spec=job.spec)
             plot_film_section(film, out / "film_section.png")
             blocks += [
                 "<h2>Film</h2>",
+                f"<pre>{html.escape(result.settings_table())}</pre>",
                 f"<pre>{html.escape(film.table())}</pre>",
                 "<img src='film.png' alt='film map'>",
                 "<img src='film_section.png' alt='film across the strokes'>",
             ]
+            if plot_tradeoff(result, out / "tradeoff.png") is not None:
+                blocks.append(
+                    "<h2>Cycle time and film</h2><img src='tradeoff.png' alt='trade-off'>"
+                )
         view = _write_view(result, out)
         if view is not None:
             blocks.append(f"<h2>3-D view</h2><p><a href='{view}'>the robot moving</a></p>")

@@ -217,6 +217,14 @@ class PaintResult:
         )
         if self.transfer is not None:
             lines.append(f"transfer to the part {100 * self.transfer:.1f} % of the paint sprayed")
+        spec, film = job.spec, self.film
+        if spec is not None and film is not None and film.spec is not None:
+            met = "met" if film.spec.spec_met else "NOT met"
+            lines.append(
+                f"spec {spec.thickness_um:g} um +-{100 * spec.tolerance:g} % on "
+                f"{100 * spec.coverage:g} % of the part: {met} "
+                f"({100 * film.spec.spec_share:.1f} % in the band)"
+            )
         return "\n".join(lines)
 
 

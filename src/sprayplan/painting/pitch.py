@@ -601,6 +601,8 @@ class StrokeLayout(NamedTuple):
             without a spec).
         transfer_1d: 1-D share of the paint across the strokes that lands on the part
             (``None`` without a spec).
+        tried: per stroke count tried, ``(n, 1-D share in band)`` (empty without a spec):
+            the trade-off between cycle time (more strokes) and the film.
     """
 
     overlap: float
@@ -610,6 +612,7 @@ class StrokeLayout(NamedTuple):
     n_strokes: int
     share_1d: float | None
     transfer_1d: float | None
+    tried: tuple[tuple[int, float], ...] = ()
 
 
 def plan_layout(
@@ -643,6 +646,7 @@ def plan_layout(
                 n_strokes=p.n_strokes,
                 share_1d=p.share,
                 transfer_1d=p.transfer_efficiency,
+                tried=tuple((int(n), float(share)) for n, share, _, _ in p.table),
             )
     c = choose_overlap(pattern, extent=extent, tolerance=tolerance)
     return StrokeLayout(
