@@ -1,16 +1,17 @@
 """The catalogue of bad inputs (issues 4 and 12): each is refused with one line naming the culprit.
 
 Every case runs a ``sprayplan`` command in-process on a scenario written to ``tmp_path`` and
-asserts the exit code (2: bad input, 3: the output would break a limit), the one error line
-and its culprit (field, waypoint number, joint), and the file system afterwards: every file
-under ``tmp_path`` exactly as before (nothing replaced, nothing partial, no temporary file).
-The same cases also go through the library: those caught before planning through
-:func:`sprayplan.scenario.load_scenario` (a :class:`SprayPlanError` carrying the field and
-the value), IK failures through :func:`sprayplan.scenario.plan_scenario` and
-:func:`sprayplan.kinematics.reach.check_waypoints`, limit breaches through :meth:`Plan.violation`, and
-output paths through :mod:`sprayplan.export.atomic`. :data:`ACCEPTED` lists the inputs that
-look odd but are valid (a device, a FIFO, a symlink, merge keys, a 2 mm dab): they succeed,
-with at most a warning, and the nodes they write to stay what they were.
+asserts the exit code (2: bad input, 3: the output would break a limit), the one error line and
+its culprit (field, waypoint number, joint), and the file system afterwards: every file under
+``tmp_path`` exactly as before (nothing replaced, nothing partial, no temporary file). The same
+cases also go through the library: those caught before planning through
+:func:`sprayplan.scenario.load_scenario` (a :class:`SprayPlanError` carrying the field and the
+value), IK failures through :func:`sprayplan.scenario.plan_scenario` and
+:func:`sprayplan.kinematics.reach.check_waypoints`, limit breaches through
+:meth:`Plan.violation`, and output paths through :mod:`sprayplan.export.atomic`.
+:data:`ACCEPTED` lists the inputs that look odd but are valid (a device, a FIFO, a symlink,
+merge keys, a 2 mm dab): they succeed, with at most a warning, and the nodes they write to stay
+what they were.
 
 Waypoints are numbered from 0 as in the file's ``path.waypoints`` list, in every message.
 """
@@ -1003,7 +1004,7 @@ def test_ik_error_carries_waypoint_and_arc_length(case: Case, tmp_path: Path) ->
 
 @pytest.mark.parametrize("case", PLAN_CASES, ids=[c.id for c in PLAN_CASES])
 def test_reach_precheck_names_the_waypoint(case: Case, tmp_path: Path) -> None:
-    """Each waypoint solved alone, before sampling (:func:`sprayplan.kinematics.reach.check_waypoints`)."""
+    """Each waypoint solved alone, before sampling (:func:`~.reach.check_waypoints`)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore" if case.warnings else "error", UserWarning)
         scenario = load_scenario(_write(case, tmp_path))

@@ -19,7 +19,8 @@ def test_no_cycle_and_no_room_imports_a_higher_floor():
 
 def test_the_check_catches_an_upward_import_and_a_cycle():
     g = import_map.graph()
-    g["sprayplan.kinematics.robot"] = g["sprayplan.kinematics.robot"] | {"sprayplan.planning.planner"}
+    robot = "sprayplan.kinematics.robot"
+    g[robot] = g[robot] | {"sprayplan.planning.planner"}
     found = import_map.problems(g)
     assert any("room 'kinematics' may not import 'planning'" in line for line in found)
     assert any(line.startswith("room cycle") for line in found)

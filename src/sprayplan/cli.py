@@ -129,6 +129,14 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"{_PROG}: warning: {_one_line(message)}", file=sys.stderr)
 
 
+def _version() -> str:
+    """``sprayplan X`` and, on a second line, whether the compiled kernels are in use and why."""
+    from .kernels import compiled
+
+    ready, why = compiled.status()
+    return f"{_PROG} {__version__}\ncompiled kernels: {'yes' if ready else 'no'}, {why}"
+
+
 #: Wall times differ between runs of the same input: --json leaves them out unless asked.
 _TIMINGS_HELP = "add the wall times per stage to --json (under 'timings_s'; not reproducible)"
 
@@ -138,7 +146,7 @@ def _parser() -> argparse.ArgumentParser:
         prog=_PROG,
         description="Look-ahead trajectory planning for spray-painting robots.",
     )
-    p.add_argument("--version", action="version", version=f"{_PROG} {__version__}")
+    p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     pl = sub.add_parser("plan", help="plan a scenario, print its summary, write the trajectory")
@@ -267,7 +275,10 @@ def _refuse_unacceptable(check, allow: bool) -> None:
     except AcceptanceError as exc:
         if not allow:
             raise
-        print(f"{_PROG}: warning: written although {exc.criterion} is missed: {exc}", file=sys.stderr)
+        print(
+            f"{_PROG}: warning: written although {exc.criterion} is missed: {exc}",
+            file=sys.stderr,
+        )
 
 
 def _summary_json(plan: Plan, timings: bool = False) -> bytes:

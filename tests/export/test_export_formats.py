@@ -31,7 +31,9 @@ from sprayplan.export.bag import typestore
 from sprayplan.planning.trajectory import Trajectory
 from sprayplan.scenario import load_scenario, plan_scenario
 
-PAPER = os.path.join(os.path.dirname(__file__), os.pardir, os.pardir, "scenarios", "paper_experiment.yaml")
+PAPER = os.path.join(
+    os.path.dirname(__file__), os.pardir, os.pardir, "scenarios", "paper_experiment.yaml"
+)
 YamlLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # same resolver, C speed
 
 #: gun events inside the paper trajectory (9.484 s); the last one at its very end

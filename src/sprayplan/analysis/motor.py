@@ -25,8 +25,8 @@ joint ``i``, at every sample::
   joint alike, so neither the gear ratio nor ``eta`` changes a ratio between two methods: only
   the reflected inertia and the friction do.
 
-The drive data (:class:`~sprayplan.kinematics.drives.MotorModel`, painter6's estimates, the scenario's
-``motor:`` block) live in :mod:`sprayplan.kinematics.drives`, re-exported here.
+The drive data (:class:`~sprayplan.kinematics.drives.MotorModel`, painter6's estimates, the
+scenario's ``motor:`` block) live in :mod:`sprayplan.kinematics.drives`, re-exported here.
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 
 A :class:`Robot` is built from any URDF (:meth:`Robot.from_urdf`), from a table of
 Denavit-Hartenberg parameters (:meth:`Robot.from_dh`) or from a built-in description
-(:meth:`Robot.builtin`, see :mod:`sprayplan.kinematics.robots`). Kinematics and dynamics are pinocchio's;
-this class only adds the TCP frame (the spray-gun tip) and the limits the planner needs.
+(:meth:`Robot.builtin`, see :mod:`sprayplan.kinematics.robots`). Kinematics and dynamics are
+pinocchio's; this class only adds the TCP frame (the spray-gun tip) and the limits the planner
+needs.
 
 Conventions: joint positions ``q`` in rad (m for prismatic joints), shape ``(n_joints,)``;
 poses as :class:`pinocchio.SE3` in the robot base frame; Jacobians are 6 x n, expressed at the

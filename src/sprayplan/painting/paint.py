@@ -4,7 +4,8 @@
 part (:mod:`.strokes`), joined by U-turns (:mod:`.raster`), the whole program planned
 (:mod:`.program`), and, when asked, the film (:mod:`.film`) computed from what the robot
 does: forward kinematics of the output joints gives the gun's pose at every output sample,
-the ``gun`` column says when paint leaves it. The same :func:`trajectory_film` serves any trajectory file (``sprayplan film``).
+the ``gun`` column says when paint leaves it. The same :func:`trajectory_film` serves any
+trajectory file (``sprayplan film``).
 
 The reference beside the film is the *ideal gun*: the same program path, run at exactly the
 set speed everywhere, the gun on over the same spans. The difference between the two is the

@@ -1,9 +1,10 @@
 """Baselines on the planner's own path and joint samples: a controller's linear move and TOPP-RA.
 
-Both return a :class:`~sprayplan.planning.planner.Plan` built the way the planner builds its own: a time
-law ``s(t)`` sampled at ``settings.output_dt``, joint positions from the same joint spline
-``q(s)`` (:func:`sprayplan.planning.planner.joint_spline`) and finite-difference derivatives. Their
-``check`` may show ratios above 1 (that is what they are for): nothing here raises on a limit.
+Both return a :class:`~sprayplan.planning.planner.Plan` built the way the planner builds its
+own: a time law ``s(t)`` sampled at ``settings.output_dt``, joint positions from the same joint
+spline ``q(s)`` (:func:`sprayplan.planning.planner.joint_spline`) and finite-difference
+derivatives. Their ``check`` may show ratios above 1 (that is what they are for): nothing here
+raises on a limit.
 
 * :func:`plan_linear`: the controller's linear move (``ALGORITHM.md``): constant TCP speed
   along the path with trapezoidal start and stop ramps at a constant TCP acceleration, blind

@@ -1,9 +1,9 @@
 """Built-in robot descriptions, loaded by name.
 
-Each built-in is a URDF shipped inside the package plus the defaults a scenario needs
-(the TCP frame and a home configuration). :meth:`sprayplan.kinematics.robot.Robot.builtin` loads one;
-:func:`urdf_text` gives the URDF for use elsewhere. This module knows only files and names:
-it imports nothing from the rest of the package but its errors.
+Each built-in is a URDF shipped inside the package plus the defaults a scenario needs (the TCP
+frame and a home configuration). :meth:`sprayplan.kinematics.robot.Robot.builtin` loads one;
+:func:`urdf_text` gives the URDF for use elsewhere. This module knows only files and names: it
+imports nothing from the rest of the package but its errors.
 """
 
 from __future__ import annotations
