@@ -496,8 +496,10 @@ def mesh_strokes(
     10 mm is left out). The points are moved onto a smooth surface fitted to the mesh
     (:class:`~sprayplan.painting.surface.SurfaceFit`, radius half the fan width, never across
     a sharp edge) and the gun follows its normal, not the facets': the TCP is ``standoff``
-    along it, the gun axis is ``-normal`` and the fan axis ``x = tangent x normal``, the
-    tangent pointing along ``+d`` whatever the travel direction. Each stroke runs on for
+    along it (smoothed along the stroke), the gun axis is ``-normal`` and the fan axis
+    ``x = tangent x normal``, the tangent pointing along ``+d`` whatever the travel direction:
+    computed as ``across`` projected into the tangent plane (the same vector, since the
+    section is normal to ``across``, without differentiating the section's points). Each stroke runs on for
     ``overspray`` along its end tangents, the orientation turning at a rate that fades to
     zero (:func:`_extend_rotations`). Strokes on successive planes alternate direction
     (snake order); several pieces on one plane are painted one after the other in the
@@ -565,13 +567,21 @@ def mesh_strokes(
             # turn the gun in jerks); the fit never crosses a sharp edge
             local = fit.fit(surface, face, iterations=2)
             surface, normals = local.points, local.normals
+            # the fit's normal still steps a little as vertices enter and leave its radius:
+            # smoothed like the TCP line, else joint 5's third derivative (dish: p95 894
+            # rad/m^3) met the jerk cap along every stroke (a sphere's turn rate is kept)
+            normals = _smooth(normals, _POSITION_SMOOTHING / spacing)
+            normals /= np.linalg.norm(normals, axis=1, keepdims=True)
             tcp = surface + brush.standoff * normals
             if out != 0.0:  # beyond the edge: along the surface's tangent across the stroke
                 t_across = across - normals * (normals @ across)[:, None]
                 tcp = tcp + out * t_across / np.linalg.norm(t_across, axis=1, keepdims=True)
-            tangent = np.gradient(tcp, axis=0)
-            tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
-            x = np.cross(tangent, normals)
+            # the fan axis: ``across`` in the fitted tangent plane. The section lies in a plane
+            # normal to ``across``, so its tangent t is normal to ``across`` and to the
+            # normal, and this is exactly ``t x normal``; but it needs no derivative of the
+            # section's points, whose facet-scale wobble turned the fan about the gun axis
+            # (dish: d(rate)/ds p95 117 rad/m^2, and joints 4 and 6 crawled paying for it)
+            x = across - normals * (normals @ across)[:, None]
             x /= np.linalg.norm(x, axis=1, keepdims=True)
             z = -normals
             frames = np.stack([x, np.cross(z, x), z], axis=2)  # columns x, y, z
