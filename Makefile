@@ -11,6 +11,7 @@ $(BIN)/python:
 
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test,bench,dask]'
+	$(BIN)/python -m sprayplan.kernels.warmup  # compile the kernels now, not in a user's run
 	touch $(STAMP)
 
 demo: $(STAMP)  ## plan the paper's experiment with the built-in robot and print the summary
@@ -28,7 +29,7 @@ test: $(STAMP)  ## the whole test suite
 	$(BIN)/python -m pytest -q
 
 fuzz: $(STAMP)  ## 5,000 random paths; prints the worst ratio seen per limit
-	SPRAYPLAN_FUZZ_EXAMPLES=5000 $(BIN)/python -m pytest -q -s tests/test_property.py
+	SPRAYPLAN_FUZZ_EXAMPLES=5000 $(BIN)/python -m pytest -q -s tests/planning/test_property.py
 
 bench: $(STAMP)  ## benchmarks against the peers (TOPP-RA, naive film, serial batch); bench/*.json
 	$(BIN)/python bench/run.py

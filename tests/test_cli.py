@@ -18,6 +18,7 @@ import sprayplan
 import sprayplan.analysis.compare
 import sprayplan.analysis.report
 import sprayplan.cli
+import sprayplan.kernels.compiled
 from sprayplan.cli import _Progress, main
 from sprayplan.export import csv_header
 from sprayplan.scenario import Scenario
@@ -47,7 +48,10 @@ def test_version(capsys):
     with pytest.raises(SystemExit) as info:
         main(["--version"])
     assert info.value.code == 0
-    assert capsys.readouterr().out.strip() == f"sprayplan {sprayplan.__version__}"
+    first, kernels = capsys.readouterr().out.strip().splitlines()
+    assert first == f"sprayplan {sprayplan.__version__}"
+    ready, why = sprayplan.kernels.compiled.status()
+    assert kernels == f"compiled kernels: {'yes' if ready else 'no'}, {why}"
 
 
 @pytest.mark.parametrize("argv", [[], ["plan"], ["plan", "x.yaml", "--method", "fastest"]])

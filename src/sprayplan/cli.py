@@ -145,6 +145,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=_PROG,
         description="Look-ahead trajectory planning for spray-painting robots.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,  # --version's two lines as they are
     )
     p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)

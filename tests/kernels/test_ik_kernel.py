@@ -326,9 +326,12 @@ def test_auto_loads_the_kernel_once_it_pays():
         path=SRC,
     )
     m, first = map(int, out.split())
-    # loaded by the solve that brings the count to AMORTISED_SAMPLES (unless uncached here)
+    # loaded by the solve that brings the count to AMORTISED_SAMPLES, where the warm-up built
+    # it (compiled.ready(): its stamp); never otherwise (no compile in a user's run)
+    from sprayplan.kernels import compiled
+
     expected = -(-ik.AMORTISED_SAMPLES // m) - 1
-    assert first == (expected if ik_kernel.CACHED else -1)
+    assert first == (expected if compiled.ready() else -1)
 
 
 def test_without_a_writable_cache_it_compiles_in_memory(tmp_path):

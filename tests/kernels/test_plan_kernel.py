@@ -24,9 +24,10 @@ from conftest import PAPER
 from scipy.interpolate import CubicSpline, make_interp_spline
 from scipy.spatial.transform import Rotation
 
+import sprayplan.kinematics.path as path_module
 from sprayplan.kernels import compiled
 from sprayplan.kinematics.ik import IKBackend
-from sprayplan.kinematics.path import CartesianPath
+from sprayplan.kinematics.path import CartesianPath, gauss_sum
 from sprayplan.kinematics.robot import Robot
 from sprayplan.planning import lookahead, planner, timing
 from sprayplan.planning.limits import Limits
@@ -106,7 +107,7 @@ def _paths() -> list[CartesianPath]:
 
 # ---------------------------------------------------------------------- the load-time check
 def test_the_kernels_repeat_this_numpy_and_scipy():
-    assert plan_kernel.exact()
+    assert plan_kernel.agrees()
     assert compiled.load() is plan_kernel
 
 
@@ -148,13 +149,38 @@ def test_ppoly_evaluation_is_scipys():
 
 
 @pytest.mark.parametrize("m", [*range(1, 24), 64, 1001, 2291, 2292, 2293, 2294])
-def test_gauss_legendre_sums_are_numpys_matrix_product(m):
+def test_gauss_legendre_sums_are_the_projects_order(m):
+    """The project's left-to-right sum in both paths: the same bits on any machine, whatever
+    BLAS kernel NumPy's ``@`` would pick (and within rounding of it)."""
     rng = np.random.default_rng(m)
     V = rng.uniform(0.0, 5.0, (m, 8)) * rng.uniform(1e-3, 1e3, (m, 1))
     w = np.polynomial.legendre.leggauss(8)[1]
     got = np.empty(m)
     plan_kernel.gl_products(V, w, got)
-    assert_same(got, V @ w)
+    assert_same(got, gauss_sum(V))
+    reordered = sum(V[:, j] * w[j] for j in (7, 3, 5, 1, 6, 2, 4, 0))  # another order
+    np.testing.assert_allclose(got, reordered, rtol=1e-14)
+    np.testing.assert_allclose(got, V @ w, rtol=1e-14)
+
+
+def test_arc_length_does_not_call_blas(monkeypatch):
+    """The kernel-agreement tests hold with NumPy's matmul replaced by a reordered sum: the
+    NumPy arc length does not use it (its Gauss sums are the project's, :func:`gauss_sum`)."""
+    path = _paths()[0]
+    s = np.linspace(0.0, path.length, 400)
+    want = numpy_and_compiled(path.u_of_s, s)
+
+    class NoBlas(np.ndarray):
+        def __matmul__(self, other):
+            raise AssertionError("BLAS matmul called")
+
+        __rmatmul__ = __matmul__
+
+    monkeypatch.setattr(path_module, "_GL_W", path_module._GL_W.view(NoBlas))
+    path.__dict__.pop("_arc_kernel_args", None)
+    again = numpy_and_compiled(path.u_of_s, s)
+    assert_same(again[0], want[0])
+    assert_same(again[1], want[1])
 
 
 # ---------------------------------------------------------------------- arc length
@@ -506,7 +532,8 @@ def test_auto_takes_the_kernels_once_they_pay():
         """,
         str(PAPER),
     )
-    assert out.split() == ["True", "False", "True", "True"]
+    built = str(compiled.ready())  # the warm-up's stamp: AUTO loads only what was built
+    assert out.split() == ["True", "False", built, built]
 
 
 def test_auto_without_numba_running_waits_longer():
@@ -518,4 +545,21 @@ def test_auto_without_numba_running_waits_longer():
         print(compiled.choose("auto", n - 10) is None, compiled.choose("auto", 10) is not None)
         """
     )
-    assert out.split() == ["True", "True"]
+    assert out.split() == ["True", str(compiled.ready())]
+
+
+def test_auto_never_compiles_without_the_warm_ups_stamp(tmp_path):
+    """An empty cache (no stamp): AUTO runs NumPy however much it plans, and says why."""
+    out = _run(
+        f"""
+        import os, sys
+        os.environ["NUMBA_CACHE_DIR"] = {str(tmp_path)!r}
+        from sprayplan.kernels import compiled
+        n = 10 * compiled.AMORTISED_SAMPLES_COLD
+        print(compiled.choose("auto", n) is None, "numba" in sys.modules)
+        print(compiled.status()[1])
+        """
+    )
+    first, why = out.strip().splitlines()
+    assert first.split() == ["True", "False"]
+    assert "not built" in why and "sprayplan.kernels.warmup" in why

@@ -20,17 +20,21 @@ CSV of a plan is byte-identical either way):
 * SciPy's ``PPoly.__call__`` (``_ppoly.evaluate``: ``find_interval_ascending``, then
   ``evaluate_poly1``, the powers of ``x - x_i`` by repeated products);
 * NumPy's ``np.linalg.norm(x, axis=-1)`` of 3-vectors, ``sqrt((x0^2 + x1^2) + x2^2)``;
-* NumPy's ``(m, 8) @ (8,)`` of the 8-point Gauss-Legendre rule, which OpenBLAS sums with its
-  ``dgemv_t`` kernels: four fused multiply-add lanes for each group of four rows, two SSE
-  lanes for a remaining pair, four plain lanes for a last odd row, and ``ddot`` (fused,
-  sequential) when there is one row only;
+* the 8-point Gauss-Legendre sums of the arc length: a fixed left-to-right order defined by
+  the project (:func:`sprayplan.kinematics.path.gauss_sum`, no BLAS, no fused multiply-add),
+  so both paths give the same bits on any IEEE-754 machine;
 * the NumPy of the stages (``lookahead``, ``filters``, ``timing``, ``planner``,
   ``trajectory``): element-wise operations in the same order (``np.minimum`` and
   ``np.maximum`` with their NaN rule), cumulative sums left to right as ``np.cumsum``, maxima
   and minima (exact in any order), NumPy's first-maximum ``argmax``.
 
-:func:`exact` checks the orders that depend on the installation (NumPy's norm, the BLAS
-kernels, SciPy's evaluations) at load time; the kernels are not used where they differ.
+:func:`agrees` checks at load time, on probes, that the evaluations this module repeats from
+code outside the project (NumPy's norm, SciPy's spline evaluations, compiled elsewhere and
+free to round otherwise on another machine or build) agree with the kernels within
+:data:`AGREEMENT_RTOL`; the kernels are not used where they do not. The tests compare the
+kernels with the NumPy stages bit for bit where the project defines the arithmetic (the Gauss
+sums, the stages' element-wise NumPy) and within tolerance elsewhere: none depends on which
+BLAS kernel NumPy picks, since no stage calls BLAS.
 
 Two rules keep them fast: a helper inlined into a loop takes scalars, not arrays, when it
 branches (numba counts references to array arguments on every call otherwise), and where the
@@ -45,11 +49,11 @@ import math
 
 import numba
 import numpy as np
-from llvmlite import ir as _ir
-from numba import types
-from numba.extending import intrinsic
 
-__all__ = ["CACHED", "exact"]
+__all__ = ["AGREEMENT_RTOL", "CACHED", "agrees"]
+
+#: Relative agreement the load-time probes ask of the kernels against NumPy and SciPy.
+AGREEMENT_RTOL = 1e-12
 
 #: Whether numba caches the compiled functions (a writable cache directory exists); if not,
 #: they are compiled in every process that loads this module.
@@ -66,20 +70,6 @@ def _jit(func=None, *, inline: str = "never"):
     except RuntimeError:
         CACHED = False
         return numba.njit(cache=False, inline=inline, error_model="numpy")(func)
-
-
-@intrinsic
-def _fma(typingctx, a, b, c):
-    """``a * b + c`` rounded once (LLVM's fma)."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        dbl = _ir.DoubleType()
-        fnty = _ir.FunctionType(dbl, [dbl, dbl, dbl])
-        fn = builder.module.declare_intrinsic("llvm.fma", [dbl], fnty)
-        return builder.call(fn, args)
-
-    return sig, codegen
 
 
 # ---------------------------------------------------------------------- SciPy's splines
@@ -942,52 +932,21 @@ def ppoly_eval(c, brk, x, out):
 
 # ---------------------------------------------------------------------- arc length
 @_jit(inline="always")
-def _gl_row(v, w, kind):
-    """One row of NumPy's ``(m, 8) @ w`` as OpenBLAS's ``dgemv_t`` sums it (see module doc).
-
-    ``kind``: 0 a row of a group of four, 1 of the pair after them, 2 the last odd row, 3 the
-    only row (``ddot``).
+def _gl_row(v, w):
+    """One row of the 8-point Gauss sum, left to right as
+    :func:`sprayplan.kinematics.path.gauss_sum` (no fused multiply-add).
     """
-    if kind == 0:
-        a0 = _fma(v[4], w[4], v[0] * w[0])
-        a1 = _fma(v[5], w[5], v[1] * w[1])
-        a2 = _fma(v[6], w[6], v[2] * w[2])
-        a3 = _fma(v[7], w[7], v[3] * w[3])
-        return (a0 + a2) + (a1 + a3)
-    if kind == 1:
-        l0 = ((v[0] * w[0] + v[2] * w[2]) + v[4] * w[4]) + v[6] * w[6]
-        l1 = ((v[1] * w[1] + v[3] * w[3]) + v[5] * w[5]) + v[7] * w[7]
-        return l0 + l1
-    if kind == 2:
-        c0 = v[0] * w[0] + v[4] * w[4]
-        c1 = v[1] * w[1] + v[5] * w[5]
-        c2 = v[2] * w[2] + v[6] * w[6]
-        c3 = v[3] * w[3] + v[7] * w[7]
-        return (c0 + c2) + (c1 + c3)
-    acc = 0.0
-    for j in range(8):
-        acc = _fma(v[j], w[j], acc)
+    acc = v[0] * w[0]
+    for j in range(1, 8):
+        acc = acc + v[j] * w[j]
     return acc
-
-
-@_jit(inline="always")
-def _gl_kind(i, m):
-    """Which ``dgemv_t`` kernel sums row ``i`` of an (m, 8) product (:func:`_gl_row`)."""
-    if m == 1:
-        return 3
-    if i < (m & -4):
-        return 0
-    if (m & 2) and i < (m & -4) + 2:
-        return 1
-    return 2
 
 
 @_jit
 def gl_products(V, w, out):
-    """``out = V @ w`` for V (m, 8), in OpenBLAS's order: the probe of :func:`exact`."""
-    m = V.shape[0]
-    for i in range(m):
-        out[i] = _gl_row(V[i], w, _gl_kind(i, m))
+    """``out[i]`` = the Gauss sum of row ``i`` of V (m, 8), in the project's order."""
+    for i in range(V.shape[0]):
+        out[i] = _gl_row(V[i], w)
 
 
 @_jit
@@ -1117,7 +1076,7 @@ def s_of_u(u, u_max, u_grid, s_grid, t, c, k, X, W, out):
                     v[j] = _speed2(t, c, interval, x)
                 else:
                     v[j] = _speed_any(t, c, k, interval, x, h, hh)
-        out[p] = s_grid[i] + half * _gl_row(v, W, _gl_kind(p, m))
+        out[p] = s_grid[i] + half * _gl_row(v, W)
 
 
 @_jit
@@ -1200,7 +1159,7 @@ def u_of_s(s, length, s_grid, u_grid, gc, gx, t, c, k, X, W, out):
                     else:
                         v[j] = _speed_any(t, c, k, interval, x, h, hh)
                 speed = v[8]
-            err = s0[p] + half * _gl_row(v, W, _gl_kind(p, m)) - sc[p]
+            err = s0[p] + half * _gl_row(v, W) - sc[p]
             speed = speed if (speed >= 1e-12 or speed != speed) else 1e-12
             nxt = up - err / speed
             nxt = a if (nxt < a) else nxt
@@ -1215,27 +1174,32 @@ def u_of_s(s, length, s_grid, u_grid, gc, gx, t, c, k, X, W, out):
 
 
 # ---------------------------------------------------------------------- the load-time check
-def exact() -> bool:
-    """Whether the kernels give NumPy's and SciPy's bits here (the BLAS and SciPy in use).
+def agrees() -> bool:
+    """Whether the kernels agree here with NumPy and SciPy within :data:`AGREEMENT_RTOL`.
 
-    Checks NumPy's norm of 3-vectors, the Gauss-Legendre products against NumPy's ``@`` for
-    every row kind, and the spline evaluations (the loops and the written-out recursions)
-    against SciPy's on random splines.
+    Probes NumPy's norm of 3-vectors, the Gauss sums against
+    :func:`sprayplan.kinematics.path.gauss_sum`'s order written out in NumPy, and the spline
+    evaluations (the loops and the written-out recursions) against SciPy's on random splines.
+    Not bit for bit: SciPy's and NumPy's compiled loops may round otherwise on another build.
     """
     from scipy.interpolate import CubicSpline, make_interp_spline
 
     rng = np.random.default_rng(20240611)
     V = rng.standard_normal((257, 3))
-    if not np.array_equal(
-        np.linalg.norm(V, axis=-1), np.sqrt((V[:, 0] ** 2 + V[:, 1] ** 2) + V[:, 2] ** 2)
-    ):
+    def close(a, b) -> bool:
+        return bool(np.allclose(a, b, rtol=AGREEMENT_RTOL, atol=1e-300, equal_nan=True))
+
+    if not close(np.linalg.norm(V, axis=-1), np.sqrt((V[:, 0] ** 2 + V[:, 1] ** 2) + V[:, 2] ** 2)):
         return False
     _, w = np.polynomial.legendre.leggauss(8)
     for m in (1, 2, 3, 5, 6, 7, 64, 67):
         V = rng.uniform(0.1, 3.0, (m, 8))
         got = np.empty(m)
         gl_products(V, w, got)
-        if not np.array_equal(got, V @ w):
+        want = V[:, 0] * w[0]
+        for j in range(1, 8):
+            want = want + V[:, j] * w[j]
+        if not np.array_equal(got, want):  # the project's order: the same bits anywhere
             return False
     x = np.cumsum(rng.uniform(0.05, 1.0, 12))
     y = rng.standard_normal((12, 3))
@@ -1245,12 +1209,12 @@ def exact() -> bool:
         for nu in range(min(k, 3) + 1):
             got = np.empty((len(xs), 3))
             bspline_eval(spl.t, np.ascontiguousarray(spl.c), spl.k, xs, nu, got)
-            if not np.array_equal(got, spl(xs, nu)):
+            if not close(got, spl(xs, nu)):
                 return False
     cs = CubicSpline(x, y[:, 0])
     got = np.empty((len(xs), 1))
     ppoly_eval(np.ascontiguousarray(cs.c).reshape(4, -1, 1), cs.x, xs, got)
-    return bool(np.array_equal(got[:, 0], cs(xs)))
+    return close(got[:, 0], cs(xs))
 
 
 # ---------------------------------------------------------------------- stage 2: speed limits

@@ -845,6 +845,10 @@ def _kernel_for(robot: Robot, backend: IKBackend, samples: int, path_loop: bool 
     if backend is IKBackend.AUTO and not _kernel_loaded():
         if samples == 0 or _solved[0] + samples < AMORTISED_SAMPLES:
             return None
+        from ..kernels import compiled
+
+        if not compiled.ready():  # not built at install time: never compile in a user's run
+            return None
         try:
             module = _kernel_module()
         except ImportError:  # a numba that does not import: pinocchio does the work

@@ -53,6 +53,19 @@ __all__ = [
 ]
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+def gauss_sum(values: np.ndarray) -> np.ndarray:
+    """``values @ _GL_W`` over the last axis (8 nodes), summed left to right, no BLAS.
+
+    The project defines this order (the compiled arc length sums the same way), so the two
+    agree bit for bit on any IEEE-754 machine; ``@`` would hand it to whichever BLAS kernel
+    NumPy picks at run time, whose order (and last bit) differs between machines.
+    """
+    acc = values[..., 0] * _GL_W[0]
+    for j in range(1, len(_GL_W)):
+        acc = acc + values[..., j] * _GL_W[j]
+    return acc
 _SUBDIVISIONS = 32  # arc-length table points per knot span
 _DUPLICATE_TOL = 1e-9  # m: waypoints closer than this are the same point
 _DEVIATION_POINTS = 128  # spline points per segment where the deviation is measured
@@ -211,7 +224,7 @@ class CartesianPath:
         half = 0.5 * (b - a)
         mid = 0.5 * (b + a)
         nodes = mid[..., None] + half[..., None] * _GL_X
-        return half * (self._speed_u(nodes.ravel()).reshape(nodes.shape) @ _GL_W)
+        return half * gauss_sum(self._speed_u(nodes.ravel()).reshape(nodes.shape))
 
     def _kernel_args(self) -> tuple:
         """The arrays the compiled arc length needs (:mod:`sprayplan.kernels.plan_kernel`), built once.

@@ -1,0 +1,47 @@
+"""Build the compiled kernels at install time: ``python -m sprayplan.kernels.warmup``.
+
+Compiles the IK kernel and the planner's stage kernels by planning the paper's path with
+them (``IKBackend.COMPILED``), which fills numba's cache, then writes the stamp that lets
+``IKBackend.AUTO`` use them (:func:`sprayplan.kernels.compiled.ready`). ``make`` runs it after
+``pip install``; without it every run plans with NumPy and pinocchio and never compiles.
+Run it once per installation (again after upgrading numba or sprayplan).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def main() -> int:
+    from ..kinematics.ik import IKBackend, IKSettings
+    from ..kinematics.path import CartesianPath
+    from ..kinematics.robot import Robot
+    from ..planning.limits import Limits
+    from ..planning.planner import plan
+    from ..planning.results import PlannerSettings
+    from . import compiled
+
+    start = time.perf_counter()
+    if compiled.load() is None:
+        print("sprayplan: the compiled kernels cannot run here (numba missing, or they "
+              "disagree with NumPy/SciPy): NumPy stages are used", file=sys.stderr)  # fmt: skip
+        return 1
+    robot = Robot.builtin("painter6")
+    ys = np.linspace(-0.4, 0.4, 5)
+    points = np.column_stack([np.full(5, 2.0), ys, 1.2 + 0.1 * np.sin(ys * 4)])
+    path = CartesianPath(points, Rotation.from_euler("xyz", [[0, 90, 0]] * 5, degrees=True))
+    limits = Limits.for_robot(robot, 0.5, np.radians(400), joint_jerk=np.radians(5000))
+    settings = PlannerSettings(ik=IKSettings(backend=IKBackend.COMPILED))
+    for jerk in (limits, Limits.for_robot(robot, 0.5, np.radians(400))):
+        plan(robot, path, jerk, settings)
+    stamp = compiled.write_stamp()
+    print(f"sprayplan: compiled kernels built in {time.perf_counter() - start:.1f} s ({stamp})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
