@@ -178,3 +178,32 @@ def test_a_fixture_in_a_u_turn_is_refused_naming_the_stroke_and_the_fixture(tmp_
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 3 and not csv.exists()
     assert len(err) == 1 and "fixture" in err[0] and "after stroke" in err[0]
+
+
+def test_the_view_draws_the_obstacles_and_the_closest_approach(tmp_path):
+    from sprayplan.analysis.view import build_view_figure
+    from sprayplan.painting.clearance import closest_points, collision_model, obstacle_meshes
+    from sprayplan.painting.job import load_job
+
+    beam = {"box": {"center": [1.72, 0.55, 2.05], "size": [0.12, 0.12, 0.3]}, "name": "beam"}
+    job = load_job(_with_cell(tmp_path, "beam", {"obstacles": [beam]}))
+    meshes = obstacle_meshes(job.cell)
+    assert [m[0] for m in meshes] == ["beam"]
+    lo, hi = meshes[0][1].min(axis=0), meshes[0][1].max(axis=0)
+    np.testing.assert_allclose(lo, [1.66, 0.49, 1.90], atol=1e-12)
+    np.testing.assert_allclose(hi, [1.78, 0.61, 2.20], atol=1e-12)
+    # the nearest points of the gun nozzle and the beam at home, and their distance
+    cm = collision_model(job)
+    home = job.home_q
+    a, b, label = closest_points(cm, home, "link_6/link_6_3", "beam")
+    k = next(i for i in range(cm.n_pairs) if cm.pair_labels(i) == ("link_6/link_6_3", "beam"))
+    assert np.linalg.norm(a - b) == pytest.approx(cm.padded_distances(home, np.array([k]))[0])
+    assert "beam" in label
+    q = np.tile(home, (3, 1))
+    fig = build_view_figure(
+        job.robot, np.array([0.0, 0.1, 0.2]), q, obstacles=meshes, closest=(a, b, label)
+    )
+    names = [tr.get("name") for tr in fig["data"]]
+    assert "beam" in names and "closest approach" in names
+    seg = fig["data"][names.index("closest approach")]
+    np.testing.assert_allclose([seg["x"][0], seg["y"][0], seg["z"][0]], a, atol=1e-6)

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..export.atomic import write_directory
+from ..painting.clearance import closest_points, collision_model, obstacle_meshes
 from ..painting.job import Job
 from ..painting.paint import Film, PaintResult
 from ..painting.part import SurfaceGrid
@@ -314,6 +315,11 @@ def _write_view(result: PaintResult, out: Path) -> str | None:
     else:
         corners = job.part.corners()
         part = (corners, np.array([[0, 1, 2], [0, 2, 3]]))
+    closest = None
+    report = result.program.clearance
+    if report is not None and report.closest is not None:
+        c = report.closest
+        closest = closest_points(collision_model(job), tr.q[c.index], c.body_a, c.body_b)
     write_view(
         job.robot,
         tr.t,
@@ -324,6 +330,8 @@ def _write_view(result: PaintResult, out: Path) -> str | None:
         part=part,
         film=film_values,
         title=f"sprayplan: {job.name}",
+        obstacles=obstacle_meshes(job.cell),
+        closest=closest,
     )
     return "view.html"
 

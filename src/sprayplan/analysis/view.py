@@ -399,6 +399,8 @@ def build_view_figure(
     film: Any = None,
     title: str = "",
     max_frames: int = DEFAULT_MAX_FRAMES,
+    obstacles: Sequence[tuple[str, np.ndarray, np.ndarray]] = (),
+    closest: tuple[np.ndarray, np.ndarray, str] | None = None,
 ) -> dict[str, Any]:
     """The plotly figure of the view as a dict (arrays as numpy), and the page's hook data.
 
@@ -428,6 +430,28 @@ def build_view_figure(
     data: list[dict[str, Any]] = []
     if p_vertices is not None:
         data.append(_part_trace(p_vertices, p_faces, film))
+    for name, o_vertices, o_faces in obstacles:  # the cell's obstacles, grey
+        o_vertices = np.asarray(o_vertices, dtype=np.float32)
+        o_faces = np.asarray(o_faces, dtype=np.int32)
+        data.append(
+            {
+                "type": "mesh3d", "name": name, "showlegend": False, **_xyz(o_vertices),
+                "i": o_faces[:, 0], "j": o_faces[:, 1], "k": o_faces[:, 2],
+                "color": "#9a9a9a", "opacity": 0.55, "flatshading": True,
+                "hovertemplate": f"{name}<extra>obstacle</extra>",
+            }
+        )  # fmt: skip
+    if closest is not None:  # the closest approach: the two nearest points, joined
+        a, b, label = closest
+        ends = np.vstack([a, b]).astype(np.float32)
+        data.append(
+            {
+                "type": "scatter3d", "mode": "lines+markers", "name": "closest approach",
+                **_xyz(ends), "line": {"color": "#d62728", "width": 6},
+                "marker": {"size": 4, "color": "#d62728"},
+                "hovertemplate": f"{label}<extra>closest approach</extra>",
+            }
+        )  # fmt: skip
     data += _path_traces(t, tcp, speed, gun)
     robot_traces = []
     for (rgba, _), faces, verts in zip(
@@ -494,6 +518,7 @@ def build_view_figure(
     everything += [pose[1][np.isfinite(pose[1][:, 0])] for pose in poses]
     if p_vertices is not None:
         everything.append(p_vertices)
+    everything += [np.asarray(o[1], dtype=float) for o in obstacles]
     layout = _layout(
         title or f"{robot.name}: planned trajectory",
         _subtitle(t, idx, duration, visual.note),
@@ -812,6 +837,8 @@ def render_view_html(
     film: Any = None,
     title: str = "",
     max_frames: int = DEFAULT_MAX_FRAMES,
+    obstacles: Sequence[tuple[str, np.ndarray, np.ndarray]] = (),
+    closest: tuple[np.ndarray, np.ndarray, str] | None = None,
 ) -> str:
     """The view of a trajectory as one self-contained HTML page (plotly.js embedded).
 
@@ -827,6 +854,10 @@ def render_view_html(
         film: (V,) film thickness per part vertex [µm], colouring the part; needs ``part``.
         title: page and figure title; ``"<robot>: planned trajectory"`` if empty.
         max_frames: upper bound on animation frames (>= 2), sampled evenly.
+        obstacles: the cell's obstacles, ``(name, vertices (V, 3) [m], faces (F, 3))`` each,
+            drawn grey.
+        closest: the closest approach, ``(point a (3,), point b (3,), label)`` [m], drawn as a
+            red segment between the two nearest points.
 
     Returns:
         The HTML text.
@@ -836,7 +867,7 @@ def render_view_html(
     """
     fig = build_view_figure(
         robot, t, q, tcp=tcp, speed=speed, gun=gun, part=part, film=film, title=title,
-        max_frames=max_frames,
+        max_frames=max_frames, obstacles=obstacles, closest=closest,
     )  # fmt: skip
     from plotly.offline import get_plotlyjs
 
@@ -874,6 +905,8 @@ def write_view(
     film: Any = None,
     title: str = "",
     max_frames: int = DEFAULT_MAX_FRAMES,
+    obstacles: Sequence[tuple[str, np.ndarray, np.ndarray]] = (),
+    closest: tuple[np.ndarray, np.ndarray, str] | None = None,
 ) -> Path:
     """Write the view of :func:`render_view_html` to ``out_path`` (atomically).
 
@@ -888,7 +921,7 @@ def write_view(
     """
     text = render_view_html(
         robot, t, q, tcp=tcp, speed=speed, gun=gun, part=part, film=film, title=title,
-        max_frames=max_frames,
+        max_frames=max_frames, obstacles=obstacles, closest=closest,
     )  # fmt: skip
     out = Path(out_path)
     try:

@@ -30,7 +30,7 @@ from ..cell import (
 from ..errors import ScenarioError
 from .part import MeshPart, Panel
 
-__all__ = ["collision_model", "part_body", "check_home"]
+__all__ = ["collision_model", "part_body", "check_home", "obstacle_meshes", "closest_points"]
 
 
 def part_body(part: Panel | MeshPart) -> Body:
@@ -90,3 +90,46 @@ def check_home(job, cm: CollisionModel) -> None:
         f"at home {a} is {gap[k] * 1000:.1f} mm from {b} ({keep:.0f} mm must be kept): "
         "choose a home pose clear of the part, the cell and the robot itself",
     )
+
+
+def obstacle_meshes(cell) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The cell's obstacles as triangle meshes ``(name, vertices (V, 3) [m], faces (F, 3))``."""
+    import trimesh
+
+    from ..cell import ObstacleKind
+
+    out = []
+    for ob in cell.obstacles:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = ob.rotation, ob.center
+        if ob.kind is ObstacleKind.BOX:
+            mesh = trimesh.creation.box(extents=ob.size, transform=T)
+        elif ob.kind is ObstacleKind.CYLINDER:
+            mesh = trimesh.creation.cylinder(radius=ob.radius, height=ob.length, transform=T)
+        else:
+            mesh = trimesh.load(ob.mesh_path, force="mesh")
+            mesh.apply_transform(T)
+        out.append((ob.name, np.asarray(mesh.vertices), np.asarray(mesh.faces)))
+    return out
+
+
+def closest_points(cm: CollisionModel, q: np.ndarray, body_a: str, body_b: str):
+    """The nearest points of two bodies at ``q`` [m] and a label, for the 3-D view.
+
+    Returns:
+        ``(point a (3,), point b (3,), "a - b: d mm")``, or ``None`` when the two are not a
+        checked pair.
+    """
+    import pinocchio as pin
+
+    for k in range(cm.n_pairs):
+        if set(cm.pair_labels(k)) == {body_a, body_b}:
+            break
+    else:
+        return None
+    gd = cm.geometry.createData()
+    pin.updateGeometryPlacements(cm.model, cm.model.createData(), cm.geometry, gd, q)
+    res = pin.computeDistance(cm.geometry, gd, k)
+    a, b = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
+    d = cm.padded_distances(q, np.array([k]))[0]
+    return a, b, f"{body_a} - {body_b}: {d * 1000:.1f} mm"
