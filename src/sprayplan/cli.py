@@ -204,6 +204,13 @@ def _parser() -> argparse.ArgumentParser:
     fi.add_argument("--report", metavar="DIR", help="write an HTML + PNG report here")
     fi.add_argument("--json", metavar="FILE", help="write the film figures as JSON")
     fi.add_argument("--map", metavar="FILE", help="write the film map (.npz: points, film_um)")
+    fi.add_argument(
+        "--build-rate",
+        metavar="UM_S",
+        type=float,
+        help="the gun's build rate [um/s] (the job's otherwise; sprayplan paint --json "
+        "prints the one it planned with as build_rate_um_s)",
+    )
     fi.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
     vw = sub.add_parser("view", help="an interactive 3-D view of a trajectory file (HTML)")
@@ -377,6 +384,8 @@ def _map_bytes(film) -> bytes:
         film_um=film.film_um,
         weights=film.grid.weights,
         uv=film.grid.uv,
+        interior=np.ones(len(film.film_um), bool) if film.interior is None else film.interior,
+        edge=np.zeros(len(film.film_um), bool) if film.edge is None else film.edge,
     )
     return buffer.getvalue()
 
@@ -471,6 +480,11 @@ def _cmd_film(args: argparse.Namespace, progress: _Progress | None) -> int:
 
     outputs = _outputs(args, [args.trajectory, args.job])
     job = load_job(args.job)
+    if args.build_rate is not None:
+        import dataclasses
+
+        spray = dataclasses.replace(job.spray, build_rate_um_s=args.build_rate)
+        job = dataclasses.replace(job, spray=spray)
     table = read_csv(args.trajectory)
     traj = table.trajectory
     if traj.joint_names != job.robot.joint_names:

@@ -17,7 +17,14 @@ import pytest
 from sprayplan.cli import main
 
 JOBS = Path(__file__).parents[2] / "jobs"
-FIGURES = ("strokes.png", "speed.png", "joints.png", "film.png", "film_section.png")
+FIGURES = (
+    "strokes.png",
+    "speed.png",
+    "joints.png",
+    "film.png",
+    "film_section.png",
+    "tradeoff.png",  # the panel job has a spec: cycle time against the film
+)
 FILM_KEYS = (
     "film_mean_um",
     "film_std_um",
@@ -86,18 +93,32 @@ def test_report_shows_the_summary_figures(outputs: Outputs):
 def test_film_map_matches_the_json(outputs: Outputs):
     with np.load(outputs.map) as data:
         film, weights = data["film_um"], data["weights"]
+        inside, edge, uv = data["interior"], data["edge"], data["uv"]
         assert data["points"].shape == (len(film), 3)
     js = outputs.json
+    # the map covers the whole part; the classic figures are those inside the edge margin
+    # (half the fan width from the panel's outline), the spec's over the whole map
+    half_w, half_h, margin = 0.9, 0.35, 0.125
+    dist = np.minimum(half_w - np.abs(uv[:, 0]), half_h - np.abs(uv[:, 1]))
+    np.testing.assert_array_equal(inside, dist >= margin)
+    np.testing.assert_array_equal(edge, dist < margin)
+    f, w = film[inside], weights[inside]
+    assert float(np.sum(w * f) / np.sum(w)) == pytest.approx(js["film_mean_um"], rel=1e-12)
+    assert float(f.min()) == js["film_min_um"] and float(f.max()) == js["film_max_um"]
     assert float(np.sum(weights * film) / np.sum(weights)) == pytest.approx(
-        js["film_mean_um"], rel=1e-12
+        js["spec_mean_um"], rel=1e-12
     )
-    assert float(film.min()) == js["film_min_um"] and float(film.max()) == js["film_max_um"]
+    assert float(np.sum(weights)) == pytest.approx(1.8 * 0.7, rel=1e-12)  # the whole panel
+    band = (film >= 27.0) & (film <= 33.0)
+    assert js["spec_share"] == pytest.approx(weights[band].sum() / weights.sum(), abs=1e-12)
 
 
 def test_film_recomputed_from_the_csv_matches_the_paint_command(outputs: Outputs, capsys):
     """``sprayplan film`` recomputes the film from the CSV's q and gun columns by FK."""
     js = outputs.folder / "film.json"
-    assert main(["film", str(outputs.csv), str(JOBS / "panel.yaml"), "--json", str(js)]) == 0
+    rate = str(outputs.json["build_rate_um_s"])  # calibrated on the part by the paint command
+    args = ["film", str(outputs.csv), str(JOBS / "panel.yaml"), "--json", str(js)]
+    assert main([*args, "--build-rate", rate]) == 0
     capsys.readouterr()
     film = json.loads(js.read_text())
     for key in FILM_KEYS:
