@@ -45,7 +45,7 @@ from trimesh.transformations import transform_points
 
 from ..errors import PathError, ScenarioError
 from .part import MeshPart, Panel
-from .surface import SurfaceFit, geodesic_offsets
+from .surface import SurfaceFit, geodesic_offsets, split_patches
 
 __all__ = [
     "Brush",
@@ -55,6 +55,8 @@ __all__ = [
     "panel_strokes",
     "mesh_strokes",
     "part_strokes",
+    "patch_parts",
+    "chain_patches",
     "stroke_offsets",
     "across_extent",
 ]
@@ -499,11 +501,11 @@ def mesh_strokes(
     along it (smoothed along the stroke), the gun axis is ``-normal`` and the fan axis
     ``x = tangent x normal``, the tangent pointing along ``+d`` whatever the travel direction:
     computed as ``across`` projected into the tangent plane (the same vector, since the
-    section is normal to ``across``, without differentiating the section's points). Each stroke runs on for
-    ``overspray`` along its end tangents, the orientation turning at a rate that fades to
-    zero (:func:`_extend_rotations`). Strokes on successive planes alternate direction
-    (snake order); several pieces on one plane are painted one after the other in the
-    plane's direction.
+    section is normal to ``across``, without differentiating the section's points). Each
+    stroke runs on for ``overspray`` along its end tangents, the orientation turning at a
+    rate that fades to zero (:func:`_extend_rotations`). Strokes on successive planes
+    alternate direction (snake order); several pieces on one plane are painted one after the
+    other in the plane's direction.
 
     Args:
         part: the mesh part.
@@ -634,10 +636,74 @@ def across_extent(part: Panel | MeshPart, raster: Raster) -> float:
     return float(proj.max() - proj.min())
 
 
+def patch_parts(part: MeshPart, brush: Brush) -> tuple[MeshPart, ...]:
+    """The part's smooth patches, each a :class:`MeshPart` of its own, largest first.
+
+    The painted faces are split at sharp edges (:func:`~.surface.split_patches`, dihedral
+    angle above :data:`~.surface.SHARP_ANGLE_DEG`); a patch smaller than half a fan's square
+    (``fan_width^2 / 2``: a bevel, a sliver) is left to its neighbours' fans (the coverage
+    check says if they miss it). One patch: the part itself.
+    """
+    fm = part.facing_mesh
+    patches = split_patches(fm)
+    if patches.count == 1:
+        return (part,)
+    area = np.bincount(patches.labels, weights=fm.area_faces, minlength=patches.count)
+    out = []
+    for p in range(patches.count):
+        if area[p] < 0.5 * brush.fan_width**2:
+            continue
+        sub = fm.submesh([np.flatnonzero(patches.labels == p)], append=True)
+        out.append(
+            MeshPart(
+                mesh=sub,
+                source=f"{part.source} (patch {p + 1})",
+                view_direction=part.view_direction,
+            )
+        )
+    return tuple(out) if out else (part,)
+
+
+def _variants(strokes: tuple[Stroke, ...]) -> list[tuple[Stroke, ...]]:
+    """A patch's strokes in the four snake orders: as laid, backwards, each way reversed."""
+    flipped = tuple(s.reversed() for s in strokes)
+    return [strokes, flipped, strokes[::-1], flipped[::-1]]
+
+
+def chain_patches(
+    per_patch: list[tuple[Stroke, ...]], order_axis: np.ndarray, centers: list[np.ndarray]
+) -> tuple[Stroke, ...]:
+    """The patches' strokes in one sequence: patch after patch along ``order_axis``.
+
+    Patches are painted in the order of their centres along ``order_axis`` (the raster's
+    ``across``, the way strokes follow one another within a patch); each next patch's
+    strokes are taken in whichever of their snake orders (:func:`_variants`) starts nearest
+    where the previous patch ended, so the transition (a turn of :mod:`.raster`) is short.
+    """
+    order = np.argsort([c @ order_axis for c in centers], kind="stable")
+    out: list[Stroke] = list(per_patch[order[0]])
+    for i in order[1:]:
+        end = out[-1].points[-1]
+        best = min(_variants(per_patch[i]), key=lambda v: np.linalg.norm(v[0].points[0] - end))
+        out.extend(best)
+    return tuple(out)
+
+
 def part_strokes(part: Panel | MeshPart, brush: Brush, raster: Raster) -> tuple[Stroke, ...]:
-    """:func:`panel_strokes` or :func:`mesh_strokes`, whichever fits the part."""
+    """:func:`panel_strokes` or :func:`mesh_strokes`, whichever fits the part.
+
+    A mesh with sharp edges is painted patch by patch (:func:`patch_parts`): each patch gets
+    its own raster over its own principal plane (the raster's direction taken in that
+    plane), so strokes stop at the edge instead of wrapping round it, and the patches are
+    chained into one sequence (:func:`chain_patches`).
+    """
     if isinstance(part, Panel):
         return panel_strokes(part, brush, raster)
-    if isinstance(part, MeshPart):
-        return mesh_strokes(part, brush, raster)
-    raise TypeError(f"part must be a Panel or a MeshPart, got {type(part).__name__}")
+    if not isinstance(part, MeshPart):
+        raise TypeError(f"part must be a Panel or a MeshPart, got {type(part).__name__}")
+    patches = patch_parts(part, brush)
+    if len(patches) == 1:
+        return mesh_strokes(patches[0], brush, raster)
+    _, across = raster.axes(part.normal, part.up, part.right)
+    per_patch = [mesh_strokes(p, brush, raster) for p in patches]
+    return chain_patches(per_patch, across, [p.center for p in patches])
