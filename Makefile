@@ -31,10 +31,12 @@ test: $(STAMP)  ## the whole test suite
 fuzz: $(STAMP)  ## 5,000 random paths; prints the worst ratio seen per limit
 	SPRAYPLAN_FUZZ_EXAMPLES=5000 $(BIN)/python -m pytest -q -s tests/planning/test_property.py
 
-bench: $(STAMP)  ## benchmarks against the peers (TOPP-RA, naive film, serial batch); bench/*.json
+bench: $(STAMP)  ## benchmarks against the peers (TOPP-RA, naive film, serial batch, collisions); bench/*.json
 	$(BIN)/python bench/run.py
 	$(BIN)/python bench/film.py
 	$(BIN)/python bench/batch.py
+	$(BIN)/python bench/paint.py
+	$(BIN)/python bench/parts.py
 
 lint: $(STAMP)
 	$(BIN)/python -m ruff check src tests bench examples
