@@ -7,7 +7,8 @@ differences, rays on the generated mesh). Bad meshes must be refused in one line
 nothing written, within 10 s.
 
 The default suite runs the panel with a hole, the ragged panel and the closed box (the
-flat cases, about 15 s) and the bad meshes; every part runs with ``SPRAYPLAN_PARTS=all``.
+flat cases), the bad meshes and a job listing two surfaces (about 40 s in all); every part
+runs with ``SPRAYPLAN_PARTS=all``.
 The curved parts and the corners do not all meet the acceptance figures yet (see
 ``bench/parts.py`` for where each stands): those are marked ``xfail`` with the reason.
 """
@@ -20,6 +21,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sprayplan.cli import main
@@ -29,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tools"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gen_parts as gp  # noqa: E402
-from paint_checks import part_figures, read_csv  # noqa: E402
+from paint_checks import _fk, part_figures, read_csv  # noqa: E402
 
 JOBS = ROOT / "tests" / "data" / "parts"
 ALL = os.environ.get("SPRAYPLAN_PARTS") == "all"
@@ -37,13 +39,9 @@ ALL = os.environ.get("SPRAYPLAN_PARTS") == "all"
 SINGLY = ("cylinder_vertical", "cylinder_horizontal", "panel_hole", "panel_ragged", "closed_box")
 DEFAULT = ("panel_hole", "panel_ragged", "closed_box")
 NOT_YET = {  # what bench/parts.py measured last; the acceptance figures are not met there
-    "cylinder_horizontal": "the horizontal raster's turns leave reach; vertical misses a limit",
-    "dome": "the turns off the dome leave painter6's reach",
-    "dish": "the wrist crawls (joint_6 at its acceleration limit) along every stroke",
-    "saddle": "crawls along the strokes",
-    "hood": "out of reach on stroke 4",
-    "l_outside": "the patches are not yet painted with rasters of their own",
-    "l_inside": "the patches are not yet painted with rasters of their own",
+    "cylinder_horizontal": "the horizontal raster's lower turns leave reach (a singular wrist "
+    "nearer); vertical misses a limit by 1.7 %",
+    "dish": "0.7 % of the gun-on rays miss the jagged rim (the outline cut by face centroids)",
 }
 
 
@@ -131,3 +129,32 @@ def test_millimetres_with_units_are_read(tmp_path, capsys):
     # 90 x 60 mm in metres: now the fan (0.25 m) is wider than the plate, and says so
     assert main(["paint", str(job), "--no-film", "--quiet"]) == 2
     assert "fan" in capsys.readouterr().err
+
+
+def test_several_surfaces_are_painted_in_the_listed_order_each_with_its_raster(tmp_path, capsys):
+    # the outside corner's left leg as a mesh, then a panel beside it with its own raster
+    (tmp_path / "leg.stl").write_bytes(
+        gp.panel_hole(width=0.5, height=0.5, hole=0.0, center=(2.0, -0.3, 1.3)).export(
+            file_type="stl"
+        )
+    )
+    text = (JOBS / "l_outside.yaml").read_text().replace(
+        "part:\n  mesh: l_outside.stl",
+        "part:\n  - mesh: leg.stl\n  - panel: {center: [2.0, 0.35, 1.3], normal: [-1, 0, 0],"
+        " up: [0, 0, 1], width: 0.4, height: 0.5}\n    raster: {direction: vertical}",
+    )
+    job = tmp_path / "two.yaml"
+    job.write_text(text)
+    out = tmp_path / "two.csv"
+    assert main(["paint", str(job), "--out", str(out), "--no-film", "--quiet"]) == 0
+    capsys.readouterr()
+    loaded = load_job(job)
+    assert loaded.surfaces is not None and len(loaded.surfaces.surfaces) == 2
+    prog = read_csv(out)
+    tip, rot = _fk(loaded.robot, prog.q[prog.gun.astype(bool)])
+    # the mesh first (y < 0), then the panel (y > 0.15): one switch, never back
+    side = tip[:, 1] > 0.05
+    assert side[0] == False and side[-1] == True  # noqa: E712
+    assert np.count_nonzero(np.diff(side.astype(int)) != 0) == 1
+    # on the panel the strokes are vertical: the fan axis (across them) is horizontal
+    assert np.all(np.abs(rot[side][:, 2, 0]) < 0.05)

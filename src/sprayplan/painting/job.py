@@ -53,12 +53,12 @@ from ..scenario import (
 from ..yamldoc import Reader, describe, read_document
 from .film import SprayPattern
 from .meshcheck import check_samples, estimate_samples
-from .part import MeshPart, Panel
+from .part import MeshPart, Panel, union_part
 from .pitch import StrokeLayout, plan_layout, speed_for_thickness
 from .program import Approach, GunTiming
 from .raster import RasterPath, join_strokes
 from .spec import Spec
-from .strokes import Brush, Raster, across_extent, part_strokes
+from .strokes import Assembly, Brush, Raster, across_extent, part_strokes
 
 __all__ = ["Job", "FilmGrid", "load_job", "is_job_file"]
 
@@ -138,6 +138,8 @@ class Job:
             speed); otherwise the planner sets the build rate (calibrated on the part).
         cell: the floor and obstacles around the part, and the clearance every body keeps
             (``cell:``; the defaults without it: 20 mm, no floor, no obstacles).
+        surfaces: the surfaces, in the order painted, each with its raster, when ``part``
+            lists several (``part`` is then their union); ``None`` for one part.
         coverage: ``part.coverage``, the least share of the part's area some gun-on fan
             footprint must reach (default 0.98; the film band is ``spec.coverage``).
     """
@@ -162,6 +164,7 @@ class Job:
     flow_given: bool = False
     coverage: float = DEFAULT_COVERAGE
     cell: Cell = Cell()
+    surfaces: Assembly | None = None
 
     @property
     def paint_limits(self) -> Limits:
@@ -172,7 +175,8 @@ class Job:
 
     def raster_path(self) -> RasterPath:
         """The joined strokes over the part."""
-        return join_strokes(part_strokes(self.part, self.brush, self.raster), self.brush)
+        part = self.part if self.surfaces is None else self.surfaces
+        return join_strokes(part_strokes(part, self.brush, self.raster), self.brush)
 
 
 def is_job_file(path: str | os.PathLike[str]) -> bool:
@@ -190,36 +194,60 @@ def _number(rd: Reader, block: dict[str, Any], keys: list, name: str, unit: str,
     return rd.number(block[name], [*keys, name], unit, **kw)
 
 
-def _read_part(rd: Reader, value: object, base: Path) -> Panel | MeshPart:
-    part = rd.mapping(value, ["part"], (), _PART_FIELDS)
+def _read_parts(rd: Reader, value: object, base: Path) -> tuple[Panel | MeshPart, Assembly | None]:
+    """``part``: one part, or a list of them painted in the listed order.
+
+    Each item of a list is a part's mapping that may carry its own ``raster``; the part the
+    film, the coverage and the cell see is then their union (:func:`~.part.union_part`).
+    """
+    if not isinstance(value, list):
+        return _read_part(rd, value, base), None
+    if not value:
+        raise rd.fail(["part"], value, "lists no surface: give a mesh or a panel, or several")
+    surfaces, rasters = [], []
+    for i, item in enumerate(value):
+        surfaces.append(_read_part(rd, item, base, ["part", i], (*_PART_FIELDS[:-1], "raster")))
+        raw = item.get("raster")
+        rasters.append(None if raw is None else _read_raster(rd, raw, ["part", i, "raster"]))
+    whole = union_part(surfaces)
+    return whole, Assembly(tuple(surfaces), tuple(rasters), whole)
+
+
+def _read_part(
+    rd: Reader,
+    value: object,
+    base: Path,
+    at: list | None = None,
+    fields: tuple[str, ...] = _PART_FIELDS,
+) -> Panel | MeshPart:
+    at = ["part"] if at is None else at
+    part = rd.mapping(value, at, (), fields)
     has_panel, has_mesh = part.get("panel") is not None, part.get("mesh") is not None
     if has_panel == has_mesh:
-        raise rd.fail(["part"], value, "give exactly one of panel: {...} or mesh: FILE")
+        raise rd.fail(at, value, "give exactly one of panel: {...} or mesh: FILE")
     if has_panel:
-        panel = rd.mapping(part["panel"], ["part", "panel"], _PANEL_FIELDS, ())
-        keys = ["part", "panel"]
+        panel = rd.mapping(part["panel"], [*at, "panel"], _PANEL_FIELDS, ())
+        keys = [*at, "panel"]
         vec = {
             k: rd.numbers(panel[k], [*keys, k], 3, "m" if k == "center" else "-", "x, y, z")
             for k in ("center", "normal", "up")
         }
         size = {k: rd.number(panel[k], [*keys, k], "m") for k in ("width", "height")}
         return Panel(vec["center"], vec["normal"], vec["up"], size["width"], size["height"])
-    mesh = rd.string(part["mesh"], ["part", "mesh"], "a mesh file (STL, OBJ or PLY)")
+    mesh = rd.string(part["mesh"], [*at, "mesh"], "a mesh file (STL, OBJ or PLY)")
     xyz, rpy = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     if part.get("pose") is not None:
-        pose = rd.mapping(part["pose"], ["part", "pose"], (), ("xyz", "rpy_deg"))
+        pose = rd.mapping(part["pose"], [*at, "pose"], (), ("xyz", "rpy_deg"))
         if pose.get("xyz") is not None:
-            xyz = tuple(rd.numbers(pose["xyz"], ["part", "pose", "xyz"], 3, "m", "x, y, z"))
+            xyz = tuple(rd.numbers(pose["xyz"], [*at, "pose", "xyz"], 3, "m", "x, y, z"))
         if pose.get("rpy_deg") is not None:
-            rpy = tuple(
-                rd.numbers(pose["rpy_deg"], ["part", "pose", "rpy_deg"], 3, "deg", "r, p, y")
-            )
+            rpy = tuple(rd.numbers(pose["rpy_deg"], [*at, "pose", "rpy_deg"], 3, "deg", "r, p, y"))
     view = None
     if part.get("view_direction") is not None:
-        view = rd.numbers(part["view_direction"], ["part", "view_direction"], 3, "-", "x, y, z")
+        view = rd.numbers(part["view_direction"], [*at, "view_direction"], 3, "-", "x, y, z")
     units = "m"
     if part.get("units") is not None:
-        units = rd.string(part["units"], ["part", "units"], "m, cm, mm or in")
+        units = rd.string(part["units"], [*at, "units"], "m, cm, mm or in")
     return MeshPart.load(base / Path(mesh).expanduser(), xyz, rpy, view, units)
 
 
@@ -307,9 +335,7 @@ def _read_brush(
         overlap = rd.number(b["overlap"], [*keys, "overlap"], "-", positive=False)
     else:  # the planner chooses the pitch (and, for a spec, the outer strokes)
         extent = across_extent(part, raster)
-        layout = plan_layout(
-            shape, extent, spec, fixed_edge=raster.edge_offset is not None
-        )
+        layout = plan_layout(shape, extent, spec, fixed_edge=raster.edge_offset is not None)
         overlap = layout.overlap
         if layout.edge_offset is not None:
             raster = dataclasses.replace(raster, edge_offset=layout.edge_offset)
@@ -326,25 +352,26 @@ def _read_brush(
     return brush, spray, raster, layout, speed, has_rate
 
 
-def _read_raster(rd: Reader, value: object) -> Raster:
+def _read_raster(rd: Reader, value: object, at: list | None = None) -> Raster:
+    at = ["raster"] if at is None else at
     if value is None:
         return Raster("auto")
-    r = rd.mapping(value, ["raster"], (), ("direction", "overspray", "edge_offset"))
+    r = rd.mapping(value, at, (), ("direction", "overspray", "edge_offset"))
     direction: Any = "auto"  # chosen by planning (horizontal on a panel)
     if r.get("direction") is not None:
         d = r["direction"]
         if isinstance(d, list):
-            direction = tuple(rd.numbers(d, ["raster", "direction"], 3, "-", "x, y, z"))
+            direction = tuple(rd.numbers(d, [*at, "direction"], 3, "-", "x, y, z"))
         elif isinstance(d, str):
             direction = d.strip()
         else:
             raise rd.fail(
-                ["raster", "direction"],
+                [*at, "direction"],
                 d,
                 f"must be auto, horizontal, vertical or [x, y, z], got {describe(d)}",
             )
-    overspray = _number(rd, r, ["raster"], "overspray", "m", positive=False)
-    edge = _number(rd, r, ["raster"], "edge_offset", "m", positive=False)
+    overspray = _number(rd, r, at, "overspray", "m", positive=False)
+    edge = _number(rd, r, at, "edge_offset", "m", positive=False)
     return Raster(direction, 0.10 if overspray is None else overspray, edge)
 
 
@@ -384,7 +411,7 @@ def load_job(path: str | os.PathLike[str]) -> Job:
     robot, (seed_q, home_q) = read_robot_and_positions(rd, top, base, ("seed_q", "home_q"))
     limits = read_limits(rd, top["limits"], robot)
     sample_time, output_dt = read_timing(rd, top)
-    part = _read_part(rd, top["part"], base)
+    part, surfaces = _read_parts(rd, top["part"], base)
     raster = _read_raster(rd, top.get("raster"))
     spec = _read_spec(rd, top.get("spec"))
     cell = _read_cell(rd, top.get("cell"), base)
@@ -421,6 +448,7 @@ def load_job(path: str | os.PathLike[str]) -> Job:
         flow_given=flow_given,
         coverage=_read_coverage(rd, top["part"]),
         cell=cell,
+        surfaces=surfaces,
     )
     # lay the strokes now: a fan wider than the part, a sliver-only mesh or a direction
     # along the normal is a job error, reported before any planning

@@ -28,7 +28,6 @@ film is linear in it), or, when the job fixes the flow, the painting speed is re
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -45,6 +44,7 @@ from .program import Program, ProgramPath, plan_program
 from .spec import SpecFigures, boundary_distance, spec_figures, spec_shortfall_message
 from .strokes import across_extent
 from .toolpath import ToolPath, plan_tool_path
+from .tuning import Tuning, calibrate, tune
 
 __all__ = [
     "Film",
@@ -170,6 +170,7 @@ class PaintResult:
         transfer: share of the paint leaving the gun that lands on the part (``None``
             without the film).
         tool_path: the raster direction chosen (and those tried) and the coverage.
+        tuning: what the film loop did (a spec only).
     """
 
     job: Job
@@ -177,6 +178,7 @@ class PaintResult:
     film: Film | None = None
     transfer: float | None = None
     tool_path: ToolPath | None = None
+    tuning: Tuning | None = None
 
     def to_dict(self) -> dict[str, object]:
         """The ``--json`` document: program figures, the gun's settings, film figures."""
@@ -193,6 +195,9 @@ class PaintResult:
             doc["transfer_efficiency"] = self.transfer
         if self.tool_path is not None:
             doc.update(self.tool_path.to_dict())
+        if self.tuning is not None:
+            doc["film_loop_shares"] = list(self.tuning.shares)
+            doc["film_loop_rounds_kept"] = self.tuning.accepted
         if self.film is not None:
             doc.update(self.film.to_dict())
         return doc
@@ -219,6 +224,12 @@ class PaintResult:
         if self.transfer is not None:
             lines.append(f"transfer to the part {100 * self.transfer:.1f} % of the paint sprayed")
         spec, film = job.spec, self.film
+        if self.tuning is not None and len(self.tuning.shares) > 1:
+            shares = " -> ".join(f"{100 * s:.1f}" for s in self.tuning.shares)
+            lines.append(
+                f"film in the loop: share in band {shares} % (speed along the strokes from the "
+                f"film; {self.tuning.accepted} round(s) kept)"
+            )
         if spec is not None and film is not None and film.spec is not None:
             met = "met" if film.spec.spec_met else "NOT met"
             lines.append(
@@ -380,7 +391,11 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
     # .toolpath: strokes (.strokes) joined by U-turns (.raster), the program (.program:
     # approach, look-ahead, retract) planned, per raster direction when it is auto
     tool_path = plan_tool_path(
-        job.part, job.brush, job.raster, lambda r: _program(job, r, progress), job.coverage
+        job.part if job.surfaces is None else job.surfaces,
+        job.brush,
+        job.raster,
+        lambda r: _program(job, r, progress),
+        job.coverage,
     )
     raster, program = tool_path.path, tool_path.program
     if not with_film:
@@ -396,35 +411,32 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
         return trajectory_film(job.robot, tr.q, program.gun, tr.dt, job.spray, grid, film_progress)
 
     film = run_film(job, program)  # .film: the deposition model
-    if job.spec is not None:  # .spec: calibrated on the part itself
-        target = job.spec.thickness_um
+    tuning = None
+    if job.spec is not None:  # .tuning: the film in the loop, on the part itself
         interior = make_film(job, grid, film).interior
-        mean = float(np.average(film[interior], weights=grid.weights[interior]))
-        if not job.flow_given:  # the film is linear in the build rate: exact
-            scale = target / mean
-            spray = dataclasses.replace(
-                job.spray, build_rate_um_s=job.spray.build_rate_um_s * scale
-            )
-            job, film = dataclasses.replace(job, spray=spray), film * scale
-        else:  # the film goes as 1 / speed: re-plan at the corrected speed
-            for _ in range(3):
-                if abs(mean / target - 1.0) <= 0.01:
-                    break
-                speed = min(job.limits.speed, job.paint_limits.speed * mean / target)
-                if speed == job.paint_limits.speed:
-                    break  # at the speed cap: the flow is too high for it
-                job = dataclasses.replace(job, paint_speed=speed)
-                program = _program(job, raster, progress)
-                film = run_film(job, program)
-                mean = float(np.average(film[interior], weights=grid.weights[interior]))
+        job, replanned, film = calibrate(
+            job, grid, film, interior, lambda j: _program(j, raster, progress), run_film
+        )
+        program = replanned or program
+        job, program, film, tuning = tune(
+            job,
+            grid,
+            program,
+            film,
+            lambda j, f: make_film(j, grid, f).spec,
+            lambda j, cap: _program(j, raster, progress, cap),
+            run_film,
+        )
     tr = program.trajectory
     ideal = ideal_film(program.program_path, job.paint_limits.speed, tr.dt, job.spray, grid)
     sprayed = job.spray.total_flux * float(np.count_nonzero(program.gun)) * tr.dt
     transfer = float(film @ grid.weights) / sprayed if sprayed > 0 else None
-    return PaintResult(job, program, make_film(job, grid, film, ideal), transfer, tool_path)
+    return PaintResult(
+        job, program, make_film(job, grid, film, ideal), transfer, tool_path, tuning
+    )
 
 
-def _program(job: Job, raster, progress: Progress | None) -> Program:
+def _program(job: Job, raster, progress: Progress | None, speed_cap=None) -> Program:
     """The whole program over ``raster`` at the job's paint speed, checked in its cell."""
     cm = collision_model(job)  # .clearance: the robot, the part and the cell
     check_home(job, cm)
@@ -439,6 +451,7 @@ def _program(job: Job, raster, progress: Progress | None) -> Program:
         gun=job.gun,
         progress=progress,
         collision=cm,
+        speed_cap=speed_cap,
     )
 
 

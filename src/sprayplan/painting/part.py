@@ -33,7 +33,15 @@ from scipy.spatial.transform import Rotation
 from ..errors import ScenarioError
 from .meshcheck import check_closed, check_scale, repair_winding, scale_mesh
 
-__all__ = ["Panel", "MeshPart", "SurfaceGrid", "door_mesh", "MESH_SUFFIXES"]
+__all__ = [
+    "Panel",
+    "MeshPart",
+    "SurfaceGrid",
+    "door_mesh",
+    "panel_mesh",
+    "union_part",
+    "MESH_SUFFIXES",
+]
 
 #: File types :meth:`MeshPart.load` reads.
 MESH_SUFFIXES = (".stl", ".obj", ".ply")
@@ -560,6 +568,43 @@ def _boundary_distance(mesh: trimesh.Trimesh, points: np.ndarray, spacing: float
         [a[k] + np.linspace(0.0, 1.0, n[k] + 1)[:, None] * (b[k] - a[k]) for k in range(len(a))]
     )
     return cKDTree(samples).query(points)[0]
+
+
+def panel_mesh(panel: Panel, cell: float = 0.02) -> trimesh.Trimesh:
+    """The panel as a triangle mesh, cells at most ``cell`` [m], normals toward the painter."""
+    nu = max(1, int(np.ceil(panel.width / cell)))
+    nv = max(1, int(np.ceil(panel.height / cell)))
+    u, v = np.meshgrid(
+        np.linspace(-0.5, 0.5, nu + 1) * panel.width, np.linspace(-0.5, 0.5, nv + 1) * panel.height
+    )
+    vertices = panel.center + u.reshape(-1, 1) * panel.right + v.reshape(-1, 1) * panel.up
+    i, j = np.meshgrid(np.arange(nv), np.arange(nu), indexing="ij")
+    a = (i * (nu + 1) + j).ravel()
+    b, c, d = a + 1, a + nu + 2, a + nu + 1
+    # counter-clockwise in (right, up): the normal is right x up = normal
+    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+
+
+def union_part(parts: list[Panel | MeshPart] | tuple[Panel | MeshPart, ...]) -> MeshPart:
+    """Several parts as one :class:`MeshPart` (panels meshed by :func:`panel_mesh`).
+
+    What the film, the coverage and the cell see of a job with several surfaces; each keeps
+    its own faces (only those facing the painter of a mesh), so the union's patches include
+    each part's. Its ``view_direction`` is the parts' common one, else ``None``.
+    """
+    meshes, views = [], []
+    for part in parts:
+        if isinstance(part, Panel):
+            meshes.append(panel_mesh(part))
+            views.append(None)
+        else:
+            meshes.append(part.facing_mesh)
+            views.append(None if part.view_direction is None else tuple(part.view_direction))
+    mesh = trimesh.util.concatenate(meshes)
+    view = views[0] if len(set(views)) == 1 else None
+    source = " + ".join(getattr(p, "source", "panel") for p in parts)
+    return MeshPart(mesh=mesh, source=source, view_direction=view)
 
 
 def door_mesh(

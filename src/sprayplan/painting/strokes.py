@@ -55,6 +55,7 @@ __all__ = [
     "panel_strokes",
     "mesh_strokes",
     "part_strokes",
+    "Assembly",
     "patch_parts",
     "chain_patches",
     "stroke_offsets",
@@ -670,6 +671,37 @@ def _variants(strokes: tuple[Stroke, ...]) -> list[tuple[Stroke, ...]]:
     return [strokes, flipped, strokes[::-1], flipped[::-1]]
 
 
+@dataclass(frozen=True, eq=False)
+class Assembly:
+    """Several surfaces painted in one program, in the listed order (``part: [...]``).
+
+    Attributes:
+        surfaces: the parts, in the order painted.
+        rasters: one per surface: its own raster, or ``None`` for the job's (or the
+            candidate's, when the job's direction is ``auto``).
+        whole: all of them as one mesh (:func:`~.part.union_part`): what the film, the
+            coverage and the cell see.
+    """
+
+    surfaces: tuple[Panel | MeshPart, ...]
+    rasters: tuple[Raster | None, ...]
+    whole: MeshPart
+
+    def __post_init__(self) -> None:
+        if len(self.surfaces) != len(self.rasters) or not self.surfaces:
+            raise PathError("an assembly needs one raster (or None) per surface, and a surface")
+
+
+def _chain(per_part: list[tuple[Stroke, ...]]) -> tuple[Stroke, ...]:
+    """The parts' strokes one part after the other, each in the snake order nearest the end."""
+    out: list[Stroke] = list(per_part[0])
+    for strokes in per_part[1:]:
+        end = out[-1].points[-1]
+        best = min(_variants(strokes), key=lambda v: np.linalg.norm(v[0].points[0] - end))
+        out.extend(best)
+    return tuple(out)
+
+
 def chain_patches(
     per_patch: list[tuple[Stroke, ...]], order_axis: np.ndarray, centers: list[np.ndarray]
 ) -> tuple[Stroke, ...]:
@@ -681,22 +713,29 @@ def chain_patches(
     where the previous patch ended, so the transition (a turn of :mod:`.raster`) is short.
     """
     order = np.argsort([c @ order_axis for c in centers], kind="stable")
-    out: list[Stroke] = list(per_patch[order[0]])
-    for i in order[1:]:
-        end = out[-1].points[-1]
-        best = min(_variants(per_patch[i]), key=lambda v: np.linalg.norm(v[0].points[0] - end))
-        out.extend(best)
-    return tuple(out)
+    return _chain([per_patch[i] for i in order])
 
 
-def part_strokes(part: Panel | MeshPart, brush: Brush, raster: Raster) -> tuple[Stroke, ...]:
+def part_strokes(
+    part: Panel | MeshPart | Assembly, brush: Brush, raster: Raster
+) -> tuple[Stroke, ...]:
     """:func:`panel_strokes` or :func:`mesh_strokes`, whichever fits the part.
+
+    An :class:`Assembly` is painted surface after surface in its order, each with its own
+    raster (``raster`` where it has none), joined into one sequence like patches.
 
     A mesh with sharp edges is painted patch by patch (:func:`patch_parts`): each patch gets
     its own raster over its own principal plane (the raster's direction taken in that
     plane), so strokes stop at the edge instead of wrapping round it, and the patches are
     chained into one sequence (:func:`chain_patches`).
     """
+    if isinstance(part, Assembly):
+        return _chain(
+            [
+                part_strokes(s, brush, raster if r is None else r)
+                for s, r in zip(part.surfaces, part.rasters, strict=True)
+            ]
+        )
     if isinstance(part, Panel):
         return panel_strokes(part, brush, raster)
     if not isinstance(part, MeshPart):

@@ -29,7 +29,7 @@ from ..errors import AcceptanceError, ScenarioError, SprayPlanError
 from .part import MeshPart, Panel
 from .program import Program
 from .raster import RasterPath, join_strokes
-from .strokes import Brush, Direction, Raster, part_strokes
+from .strokes import Assembly, Brush, Direction, Raster, part_strokes
 
 __all__ = [
     "Coverage",
@@ -229,7 +229,7 @@ def candidate_rasters(part: Panel | MeshPart, raster: Raster) -> list[Raster]:
 
 
 def _try(
-    part: Panel | MeshPart,
+    part: Panel | MeshPart | Assembly,
     brush: Brush,
     raster: Raster,
     plan: Callable[[RasterPath], Program],
@@ -243,7 +243,7 @@ def _try(
         program = plan(path)
     except SprayPlanError as exc:
         return Candidate(name, raster, path, None, None, f"refused: {exc}", exc)
-    coverage = raster_coverage(part, path, brush)
+    coverage = raster_coverage(part.whole if isinstance(part, Assembly) else part, path, brush)
     violation = program.violation()
     sm = program.summary()
     outcome = (
@@ -256,7 +256,7 @@ def _try(
 
 
 def plan_tool_path(
-    part: Panel | MeshPart,
+    part: Panel | MeshPart | Assembly,
     brush: Brush,
     raster: Raster,
     plan: Callable[[RasterPath], Program],
@@ -265,7 +265,8 @@ def plan_tool_path(
     """Lay the strokes and plan the program, choosing the direction when ``auto``.
 
     Args:
-        part: the part.
+        part: the part, or several surfaces (an :class:`~.strokes.Assembly`: the candidate
+            directions are those of the whole; a surface with its own raster keeps it).
         brush: the brush.
         raster: the job's raster (``direction`` may be ``auto``).
         plan: plans the whole program over a raster path (the job's robot and limits).
@@ -280,13 +281,14 @@ def plan_tool_path(
             the direction that works when one does, as ``raster.direction``).
     """
     auto = raster.direction is Direction.AUTO
+    whole = part.whole if isinstance(part, Assembly) else part
     if not auto:
         first = _try(part, brush, raster, plan)
         if first.program is not None:
             return ToolPath(first, (first,), False, required)
         others = [
             _try(part, brush, r, plan)
-            for r in candidate_rasters(part, raster)
+            for r in candidate_rasters(whole, raster)
             if _name(r.direction) != first.name
         ]
         works = [c for c in others if c.program is not None and c.program.violation() is None]
@@ -299,7 +301,7 @@ def plan_tool_path(
             first.name,
             f"{first.outcome}; raster.direction {works[0].name} plans ({hint})",
         ) from first.error
-    tried = [_try(part, brush, r, plan) for r in candidate_rasters(part, raster)]
+    tried = [_try(part, brush, r, plan) for r in candidate_rasters(whole, raster)]
     ok = [c for c in tried if c.program is not None and c.program.violation() is None]
     if not ok and len(tried) == 1 and tried[0].error is not None:
         raise tried[0].error
