@@ -138,10 +138,14 @@ def test_several_surfaces_are_painted_in_the_listed_order_each_with_its_raster(t
             file_type="stl"
         )
     )
-    text = (JOBS / "l_outside.yaml").read_text().replace(
-        "part:\n  mesh: l_outside.stl",
-        "part:\n  - mesh: leg.stl\n  - panel: {center: [2.0, 0.35, 1.3], normal: [-1, 0, 0],"
-        " up: [0, 0, 1], width: 0.4, height: 0.5}\n    raster: {direction: vertical}",
+    text = (
+        (JOBS / "l_outside.yaml")
+        .read_text()
+        .replace(
+            "part:\n  mesh: l_outside.stl",
+            "part:\n  - mesh: leg.stl\n  - panel: {center: [2.0, 0.35, 1.3], normal: [-1, 0, 0],"
+            " up: [0, 0, 1], width: 0.4, height: 0.5}\n    raster: {direction: vertical}",
+        )
     )
     job = tmp_path / "two.yaml"
     job.write_text(text)
