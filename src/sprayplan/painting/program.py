@@ -729,6 +729,7 @@ def plan_program(
     gun: GunTiming | None = None,
     progress: Callable[[str, float], None] | None = None,
     collision: CollisionModel | None = None,
+    speed_cap: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Program:
     """Plan a whole paint program, from ``home_q`` at rest back to it.
 
@@ -746,6 +747,9 @@ def plan_program(
         collision: the robot in its cell (:func:`~sprayplan.painting.clearance.collision_model`):
             the output is checked against it and the joint moves re-routed where they
             collide; ``None``: no collision check.
+        speed_cap: a TCP speed cap along the program path, ``speed_cap(s)`` [m/s] at arc
+            lengths ``s`` [m] (a film's speed profile, :mod:`.tuning`); ``None``: the
+            painting speed everywhere.
 
     Returns:
         The program, every limit checked on its output (and its clearance, with a
@@ -766,7 +770,7 @@ def plan_program(
     prog = program_path(raster, approach)
     timings["program path"] = time.perf_counter() - clock
     try:
-        path_plan = plan(robot, prog.path, limits, settings, seed, progress)
+        path_plan = plan(robot, prog.path, limits, settings, seed, progress, speed_cap=speed_cap)
     except IKError as exc:
         raise IKError(
             exc.sample_index,

@@ -547,18 +547,21 @@ def plan_joint_path(
     *,
     entry_speed: float = 0.0,
     exit_speed: float = 0.0,
+    speed_cap: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Plan:
     """Stages 2-6 and the verification on an already solved joint path.
 
     ``entry_speed`` and ``exit_speed`` [m/s] are the TCP speeds at the path's start and end
-    (0: at rest), for paths that join others without a stop; see :func:`plan`. The stages run
+    (0: at rest), for paths that join others without a stop; ``speed_cap`` a TCP speed cap
+    along the path; see :func:`plan`. The stages run
     compiled where ``settings.ik.backend`` says so (:mod:`sprayplan.kernels.compiled`; same bits).
     """
     settings = settings or PlannerSettings()
     timings = {} if timings is None else timings
     with compiled.use(settings.ik.backend, len(joint_path.s)):
         return _plan_joint_path(
-            robot, path, joint_path, limits, settings, timings, (entry_speed, exit_speed)
+            robot, path, joint_path, limits, settings, timings, (entry_speed, exit_speed),
+            speed_cap,
         )
 
 
@@ -570,6 +573,7 @@ def _plan_joint_path(
     settings: PlannerSettings,
     timings: dict[str, float],
     ends_given: tuple[float, float],
+    speed_cap: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Plan:
     """:func:`plan_joint_path` within its choice of kernels."""
     entry_speed, exit_speed = ends_given
@@ -606,6 +610,11 @@ def _plan_joint_path(
     reach_ahead = (settings.space_half_width + 2) * ds + 2 * dt * limits.speed
 
     v_cap = lim.v_cap.copy()
+    if speed_cap is not None:  # the caller's cap along the path (a film's speed profile)
+        cap = np.asarray(speed_cap(s), dtype=float)
+        if cap.shape != s.shape or not np.all(cap > 0.0):
+            raise ScenarioError("speed_cap", "...", "must give a positive speed at every sample")
+        v_cap = np.minimum(v_cap, cap)
     if any(ends):
         window += 1 - window % 2  # odd: the filter's delay is a whole number of samples
         v_cap = _hold_end_speeds(s, v_cap, ends, dt, window, settings.space_half_width, ds)
@@ -746,6 +755,7 @@ def plan(
     *,
     entry_speed: float = 0.0,
     exit_speed: float = 0.0,
+    speed_cap: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Plan:
     """Plan the trajectory of ``robot`` along ``path`` within ``limits``.
 
@@ -761,6 +771,10 @@ def plan(
             motion that arrives at it; the speed is held over the first ``time_window`` or
             so (the filters need the stretch).
         exit_speed: the same at the path's end.
+        speed_cap: a TCP speed cap along the path, ``speed_cap(s) -> (m,)`` [m/s] at arc
+            lengths ``s`` (m,) [m], below ``limits.speed`` where the caller wants the gun
+            slower (a film's speed profile); the look-ahead ramps into and out of it like
+            any other cap. ``None``: ``limits.speed`` everywhere.
 
     Returns:
         The verified plan.
@@ -789,6 +803,7 @@ def plan(
         timings,
         entry_speed=entry_speed,
         exit_speed=exit_speed,
+        speed_cap=speed_cap,
     )
     if progress is not None:
         progress("profile", 1.0)
