@@ -11,7 +11,7 @@ $(BIN)/python:
 
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test,bench,dask]'
-	$(BIN)/python -m sprayplan.kernels.warmup  # compile the kernels now, not in a user's run
+	$(BIN)/python -m sprayplan.warmup  # compile the kernels now, not in a user's run
 	touch $(STAMP)
 
 demo: $(STAMP)  ## plan the paper's experiment with the built-in robot and print the summary

@@ -22,6 +22,7 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("yamldoc", "kernels"),
     ("kinematics",),
     ("planning", "cell"),
+    ("warmup",),  # builds the compiled kernels at install time (python -m sprayplan.warmup)
     ("scenario",),
     ("painting",),
     ("export",),

@@ -562,4 +562,4 @@ def test_auto_never_compiles_without_the_warm_ups_stamp(tmp_path):
     )
     first, why = out.strip().splitlines()
     assert first.split() == ["True", "False"]
-    assert "not built" in why and "sprayplan.kernels.warmup" in why
+    assert "not built" in why and "sprayplan.warmup" in why

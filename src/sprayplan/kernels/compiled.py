@@ -13,7 +13,7 @@ The contract (the same on any IEEE-754 machine):
   calls BLAS, so no result depends on which BLAS kernel NumPy picks.
 
 No compile inside a user's run: the kernels are compiled at install time by
-``python -m sprayplan.kernels.warmup`` (``make`` runs it), which fills numba's cache and writes
+``python -m sprayplan.warmup`` (``make`` runs it), which fills numba's cache and writes
 a stamp beside it (numba's version and a hash of the kernel sources, :func:`ready`). AUTO uses
 the kernels only where that stamp matches; a process without it runs NumPy and never blocks
 on a compile (measured on a 2-core EPYC: compiling the IK kernel 21 s and the stage kernels
@@ -150,11 +150,11 @@ def status() -> tuple[bool, str]:
         have = path.read_text()
     except OSError:
         return False, (
-            f"not built (no {path}): run `python -m sprayplan.kernels.warmup`; NumPy until then"
+            f"not built (no {path}): run `python -m sprayplan.warmup`; NumPy until then"
         )
     if have != want:
         return False, (
-            "built for other sources or another numba: run `python -m sprayplan.kernels.warmup`"
+            "built for other sources or another numba: run `python -m sprayplan.warmup`"
         )
     return True, f"built ({path.parent}): AUTO uses them where they pay"
 

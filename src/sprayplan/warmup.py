@@ -1,4 +1,4 @@
-"""Build the compiled kernels at install time: ``python -m sprayplan.kernels.warmup``.
+"""Build the compiled kernels at install time: ``python -m sprayplan.warmup``.
 
 Compiles the IK kernel and the planner's stage kernels by planning the paper's path with
 them (``IKBackend.COMPILED``), which fills numba's cache, then writes the stamp that lets
@@ -17,13 +17,13 @@ from scipy.spatial.transform import Rotation
 
 
 def main() -> int:
-    from ..kinematics.ik import IKBackend, IKSettings
-    from ..kinematics.path import CartesianPath
-    from ..kinematics.robot import Robot
-    from ..planning.limits import Limits
-    from ..planning.planner import plan
-    from ..planning.results import PlannerSettings
-    from . import compiled
+    from .kinematics.ik import IKBackend, IKSettings
+    from .kinematics.path import CartesianPath
+    from .kinematics.robot import Robot
+    from .planning.limits import Limits
+    from .planning.planner import plan
+    from .planning.results import PlannerSettings
+    from .kernels import compiled
 
     start = time.perf_counter()
     if compiled.load() is None:
