@@ -6,9 +6,10 @@ from pathlib import Path
 
 import pinocchio as pin
 import pytest
-from cellkit import painter6_urdf
 
 from sprayplan.cell import Cell, Obstacle
+
+from .cellkit import painter6_urdf
 
 
 @pytest.fixture(scope="session")

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from cellkit import HOME, build
 
 from sprayplan.cell import Cell, Obstacle, check_motion, check_samples, panel_body
 from sprayplan.cell.reroute import densify
+
+from .cellkit import HOME, build
 
 
 def _plate_cell() -> Cell:

@@ -8,7 +8,6 @@ import coal
 import numpy as np
 import pinocchio as pin
 import pytest
-from cellkit import build, visual_only
 
 from sprayplan.cell import (
     BUILTIN_GUN_SHAPES,
@@ -21,6 +20,8 @@ from sprayplan.cell import (
 )
 from sprayplan.cell.model import joint_poses
 from sprayplan.errors import RobotError
+
+from .cellkit import build, visual_only
 
 
 def test_builtin_urdf_has_collision_shapes_larger_than_its_visuals(urdf, model):

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from cellkit import HOME, build
 
 from sprayplan.cell import check_motion, densify, reroute
 from sprayplan.errors import PlanningError
+
+from .cellkit import HOME, build
 
 
 @pytest.fixture(scope="module")
