@@ -279,7 +279,10 @@ def test_panel_gun_on_only_over_the_panel(panel: Run):
     g = panel_geometry(panel.job, panel.summary)
     p = panel.tcp[panel.gun]
     tol = 1e-3
-    assert np.all((p[:, 1] >= g.y0 - tol) & (p[:, 1] <= g.y1 + tol))
+    # along the strokes the gun paints gun_extend_m past the outline (a spec's choice)
+    along = panel.summary["gun_extend_m"]
+    assert along <= panel.job["raster"]["overspray"]
+    assert np.all((p[:, 1] >= g.y0 - along - tol) & (p[:, 1] <= g.y1 + along + tol))
     # across the strokes, the outer centre lines lie where the layout puts them (a spec's
     # outer strokes beyond the edges, by at most half the fan)
     edge = max(panel.summary.get("edge_offset_m", 0.0), 0.0)
@@ -325,11 +328,12 @@ def test_trigger_leads_the_gun_column_by_the_delays(panel: Run):
         assert t - 1e-9 <= e.time + off_delay <= t + panel.dt
     # the on-command comes while the gun is still over the overspray, about 24 mm out
     g = panel_geometry(panel.job, panel.summary)
-    for e in ons:
+    for e in ons[1:]:  # stroke 1's run-in leaves the approach's blend, below the set speed
         k = int(round(e.time / panel.dt))
         y = panel.tcp[k, 1]
         outside = max(g.y0 - y, y - g.y1)
-        lead = on_delay * panel.speed
+        # the trigger leads the paint by on_delay, and paint starts gun_extend_m before the edge
+        lead = on_delay * panel.speed + panel.summary["gun_extend_m"]
         assert lead - 2 * panel.speed * panel.dt <= outside <= lead + 2 * panel.speed * panel.dt
 
 
@@ -418,11 +422,20 @@ def test_json_panel_figures(panel: Run):
     g = panel_geometry(panel.job, panel.summary)
     n = len(g.heights)
     assert js["strokes"] == n and n >= 5
-    assert js["painted_length_m"] == pytest.approx(n * (g.y1 - g.y0), abs=1e-6)
-    # every slow-down falls where the gun is off: the whole gun-on length at speed
-    assert js["gun_on_at_speed"] == 1.0
-    assert _at_speed_share(panel) == pytest.approx(1.0, abs=1e-12)
-    assert js["slow_downs"] == []
+    along = g.y1 - g.y0 + 2 * js["gun_extend_m"]  # the gun paints past both ends
+    assert js["painted_length_m"] == pytest.approx(n * along, abs=1e-6)
+    # every slow-down falls off the part: the approach's blend reaches into the first and the
+    # last stroke's run-on, where the gun paints past the outline (gun_extend_m); over the
+    # panel itself the whole gun-on length is at speed
+    for d in js["slow_downs"]:
+        y = d["position_m"][1]
+        assert y > g.y1 or y < g.y0, d
+    ds = np.linalg.norm(np.diff(panel.tcp, axis=0), axis=1)
+    y = panel.tcp[1:, 1]
+    over = panel.gun[1:] & panel.gun[:-1] & (y > g.y0) & (y < g.y1)
+    assert over.sum() > 1000
+    assert np.all(ds[over] / panel.dt >= AT_SPEED * panel.speed)
+    assert js["gun_on_at_speed"] == pytest.approx(_at_speed_share(panel), abs=1e-6)
 
 
 def test_json_film_figures(panel: Run):
@@ -491,7 +504,9 @@ def test_door_gun_on_over_the_whole_part_only(door: Run):
     edge = 0.5 * 1.2
     beyond = max(door.summary.get("edge_offset_m", 0.0), 0.0)  # a spec's outer strokes
     assert beyond <= door.job["brush"]["fan_width"] / 2
-    assert np.all(np.abs(arc) <= edge + 1e-3)
+    along = door.summary["gun_extend_m"]  # paint past the outline at the strokes' ends
+    assert along <= door.job["raster"]["overspray"]
+    assert np.all(np.abs(arc) <= edge + along + 1e-3)
     assert np.all(np.abs(z) <= DOOR_HEIGHT / 2 + beyond + 1e-3)
     # a TCP step (the surface step is shorter, the side is convex), plus the 1 mm to which the
     # gun column places the edges

@@ -54,7 +54,7 @@ from ..yamldoc import Reader, describe, read_document
 from .film import SprayPattern
 from .meshcheck import check_samples, estimate_samples
 from .part import MeshPart, Panel, union_part
-from .pitch import StrokeLayout, plan_layout, speed_for_thickness
+from .pitch import StrokeLayout, edge_extension, plan_layout, speed_for_thickness
 from .program import Approach, GunTiming
 from .raster import RasterPath, join_strokes
 from .spec import Spec
@@ -418,7 +418,20 @@ def load_job(path: str | os.PathLike[str]) -> Job:
     brush, spray, raster, layout, paint_speed, flow_given = _read_brush(
         rd, top["brush"], limits, spec, part, raster
     )
-    gun = _read_settings(rd, top.get("gun"), GunTiming, "gun", ("on_delay", "off_delay"))
+    gun = _read_settings(
+        rd, top.get("gun"), GunTiming, "gun", ("on_delay", "off_delay", "extend")
+    )
+    if spec is not None and (top.get("gun") or {}).get("extend") is None:
+        # paint past the outline along the strokes, as far as the outline's film needs
+        extend = min(edge_extension(spray, spec.tolerance), raster.overspray)
+        gun = dataclasses.replace(gun, extend=extend)
+    elif gun.extend > raster.overspray:
+        raise rd.fail(
+            ["gun", "extend"],
+            gun.extend,
+            f"must be at most raster.overspray ({raster.overspray:g} m): the gun paints "
+            "only on the strokes' run-on",
+        )
     approach = _read_settings(
         rd, top.get("approach"), Approach, "approach", ("clearance", "lead_in", "blend_radius")
     )

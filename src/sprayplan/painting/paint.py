@@ -191,6 +191,7 @@ class PaintResult:
             doc["ripple_cv"] = self.job.layout.ripple_cv
         if self.job.raster.edge_offset is not None:
             doc["edge_offset_m"] = self.job.raster.edge_offset
+        doc["gun_extend_m"] = self.job.gun.extend
         if self.transfer is not None:
             doc["transfer_efficiency"] = self.transfer
         if self.tool_path is not None:
@@ -216,6 +217,11 @@ class PaintResult:
                 lines.append(
                     f"outer strokes {lay.edge_offset * 1000:+.1f} mm beyond the part's edges"
                 )
+        if job.gun.extend > 0:
+            lines.append(
+                f"paint {job.gun.extend * 1000:.1f} mm past the outline at both ends of every "
+                "stroke (so that the outline gets its film)"
+            )
         flow = "given" if job.flow_given else "set on the gun's flow controller"
         lines.append(
             f"paint speed {job.paint_limits.speed:.4g} m/s, build rate "

@@ -87,6 +87,7 @@ __all__ = [
     "curvature_factor",
     "StrokeLayout",
     "plan_layout",
+    "edge_extension",
 ]
 
 #: Overlaps :func:`choose_overlap` tries by default: 0.30 to 0.90 by 0.01.
@@ -658,3 +659,27 @@ def plan_layout(
         share_1d=None,
         transfer_1d=None,
     )
+
+
+def edge_extension(pattern: SprayPattern, tolerance: float) -> float:
+    """How far beyond the part's outline along a stroke the gun should paint [m].
+
+    Where the gun switches at the outline, the outline gets half the film: a point there
+    collects only the half of the fan's footprint that passed it. Switching ``e`` beyond it,
+    the outline collects the share ``F(e)`` of the along-stroke profile, and every point
+    inside more; ``e`` is the smallest with ``F(e) >= 1 - tolerance / 2`` (half the band left
+    to the ripple and the speed). Along the stroke the profile at the fan's centre line is
+    ``(1 - y^2/b^2)^(beta_depth - 1)``, a Beta(beta_depth, beta_depth) law in
+    ``(1 + y/b) / 2``; off the centre line the footprint is shorter, so ``F`` is larger there
+    and this ``e`` enough.
+
+    Args:
+        pattern: the spray (``fan_depth``, ``beta_depth``).
+        tolerance: the spec's band half-width, a fraction of the thickness.
+    """
+    from scipy.special import betaincinv
+
+    tol = _positive("spec.tolerance", tolerance, "(a fraction)")
+    beta = pattern.beta_depth
+    t = float(betaincinv(beta, beta, 1.0 - 0.5 * tol))
+    return (2.0 * t - 1.0) * pattern.half_depth

@@ -34,6 +34,7 @@ the paint: :meth:`Program.check_clearance` reports it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -115,16 +116,21 @@ class GunTiming:
     Attributes:
         on_delay: time from the "on" command to paint leaving the gun [s], >= 0.
         off_delay: time from the "off" command to paint stopping [s], >= 0.
+        extend: how far beyond the part's outline along each stroke paint leaves the gun
+            [m], >= 0 (0: exactly over the part); a film spec sets it so that the outline
+            gets its film (:func:`~sprayplan.painting.pitch.edge_extension`).
     """
 
     on_delay: float = 0.0
     off_delay: float = 0.0
+    extend: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("on_delay", "off_delay"):
+        for name in ("on_delay", "off_delay", "extend"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ScenarioError(f"gun.{name}", value, "must be a number >= 0 [s]")
+                unit = "m" if name == "extend" else "s"
+                raise ScenarioError(f"gun.{name}", value, f"must be a number >= 0 [{unit}]")
 
 
 @dataclass(frozen=True)
@@ -768,6 +774,9 @@ def plan_program(
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     prog = program_path(raster, approach)
+    if gun.extend > 0.0:  # paint that far beyond the outline along each stroke
+        spans = prog.spray_spans + np.array([-gun.extend, gun.extend])
+        prog = dataclasses.replace(prog, spray_spans=spans)
     timings["program path"] = time.perf_counter() - clock
     try:
         path_plan = plan(robot, prog.path, limits, settings, seed, progress, speed_cap=speed_cap)
