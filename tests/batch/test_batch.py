@@ -34,7 +34,7 @@ from sprayplan.export import read_csv
 SMALL_JOB = {
     "robot": "painter6",
     "seed_q_deg": [0, 30, 0, -40, 60, -40],
-    "home_q_deg": [0, 30, 0, -40, 60, -40],
+    "home_q_deg": [0, 0, 10, -40, 60, -40],
     "part": {
         "panel": {
             "center": [2.0, 0.2, 1.35],

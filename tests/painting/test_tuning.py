@@ -1,7 +1,8 @@
 """The film in the loop (issue 18.3), checked from what ``sprayplan paint`` writes.
 
 A panel whose spec (99.5 % of the area within +-10 %) the stroke layout alone misses at its
-along-stroke ends: the loop slows the gun where the film is thin and keeps a round only if
+along-stroke ends (the gun may not paint past the outline: ``gun.extend: 0``, as where the
+part's surroundings must stay clean): the loop slows the gun where the film is thin and keeps a round only if
 the share in the band grew. Checked from the CSV and the film map with NumPy alone: every
 joint limit by finite differences, the TCP speed by forward kinematics, the share in band.
 """
@@ -28,6 +29,7 @@ def tuned(tmp_path_factory):
     job = yaml.safe_load((JOBS / "panel.yaml").read_text())
     job["part"]["panel"].update(width=0.8, height=0.3, center=[2.0, 0.2, 1.5])
     job["spec"]["coverage"] = 0.995
+    job["gun"]["extend"] = 0.0  # paint exactly to the outline: its ends are the loop's work
     path = tmp / "small.yaml"
     path.write_text(yaml.safe_dump(job))
     out, js, mp = tmp / "small.csv", tmp / "small.json", tmp / "small.npz"

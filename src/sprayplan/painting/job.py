@@ -12,7 +12,7 @@ the dotted field and its line.
 
     robot: painter6
     seed_q_deg: [0, 30, 0, -40, 60, -40]
-    home_q_deg: [0, 30, 0, -40, 60, -40]   # the program starts and ends here, at rest
+    home_q_deg: [0, 0, 10, -40, 60, -40]   # the program starts and ends here, at rest
     part:
       panel: {center: [2.0, 0.2, 1.35], normal: [-1, 0, 0], up: [0, 0, 1],
               width: 1.8, height: 0.7}     # m
