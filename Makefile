@@ -25,11 +25,13 @@ paint: $(STAMP)  ## plan the panel job (strokes, gun, approach, film), print its
 compare: $(STAMP)  ## every method side by side, HTML report in out/report
 	$(BIN)/sprayplan compare scenarios/paper_experiment.yaml --report out/report
 
-test: $(STAMP)  ## the whole test suite
-	$(BIN)/python -m pytest -q
+test: $(STAMP)  ## the whole test suite, on as many workers as cores (pytest-xdist)
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
-fuzz: $(STAMP)  ## 5,000 random paths; prints the worst ratio seen per limit
+fuzz: $(STAMP)  ## 5,000 random paths (worst ratio per limit), every generated part, the slow tests
 	SPRAYPLAN_FUZZ_EXAMPLES=5000 $(BIN)/python -m pytest -q -s tests/planning/test_property.py
+	SPRAYPLAN_SLOW=1 SPRAYPLAN_PARTS=all $(BIN)/python -m pytest -q -m "slow" tests
+	SPRAYPLAN_PARTS=all $(BIN)/python -m pytest -q tests/painting/test_parts.py
 
 bench: $(STAMP)  ## benchmarks against the peers (TOPP-RA, naive film, serial batch, collisions); bench/*.json
 	$(BIN)/python bench/run.py

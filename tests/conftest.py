@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import os
 from pathlib import Path
 
 import numpy as np
@@ -92,3 +93,13 @@ def pytest_terminal_summary(terminalreporter):
         terminalreporter.section("sprayplan")
         for line in SUMMARY:
             terminalreporter.write_line(line)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``slow`` run only with ``SPRAYPLAN_SLOW=1`` (``make fuzz``)."""
+    if os.environ.get("SPRAYPLAN_SLOW") == "1":
+        return
+    skip = pytest.mark.skip(reason="slow: runs with make fuzz (SPRAYPLAN_SLOW=1)")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)

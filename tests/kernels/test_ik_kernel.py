@@ -334,6 +334,7 @@ def test_auto_loads_the_kernel_once_it_pays():
     assert first == (expected if compiled.ready() else -1)
 
 
+@pytest.mark.slow  # a 26 s compile from scratch: make fuzz
 def test_without_a_writable_cache_it_compiles_in_memory(tmp_path):
     """A read-only install: no __pycache__ beside the package (here a file of that name),
     no usable NUMBA_CACHE_DIR, no home cache directory. The kernel then compiles in the

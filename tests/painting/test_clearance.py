@@ -45,6 +45,12 @@ def _fixed_bodies(job: dict, base: Path) -> list[tuple[str, coal.CollisionGeomet
         thick = 0.01  # behind the painted face
         center = np.array(p["center"], float) - n * thick / 2
         bodies.append(("part", coal.Box(p["width"], p["height"], thick), pin.SE3(R, center)))
+    elif part["mesh"] == "door.stl":
+        # the door is a patch of a cylinder (tools/gen_door.py: radius 1.5 m about a vertical
+        # axis 1.5 m behind its apex at (2.0, 0, 1.3), 0.8 m high): the whole solid cylinder
+        # holds the patch, so a distance to it is never larger than to the door (stricter)
+        axis = pin.SE3(np.eye(3), np.array([3.5, 0.0, 1.3]))
+        bodies.append(("part", coal.Cylinder(1.5, 0.8), axis))
     else:
         mesh = trimesh.load(base / part["mesh"], force="mesh")
         bvh = coal.BVHModelOBBRSS()

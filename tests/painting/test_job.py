@@ -319,14 +319,16 @@ def test_fan_wider_than_the_part_is_refused_by_load_job(tmp_path):
 
 
 def test_a_spec_out_of_reach_is_refused_with_what_was_reached(tmp_path, capsys):
-    # +-1 % over the whole part, edges included: the raster's ripple alone is 2 %
-    job = write(tmp_path, panel_job(spec__tolerance=0.01))
+    # the overlap fixed at 0.5 on a panel 0.3 m high: two strokes, their fans' edges thin
+    # over most of it (a small panel: the loop's re-plans are quick)
+    small = {**PANEL_JOB["part"]["panel"], "width": 0.6, "height": 0.3, "center": [2.0, 0.2, 1.5]}
+    job = write(tmp_path, panel_job(brush__overlap=0.5, part__panel=small))
     out = tmp_path / "out.csv"
     code = main(["paint", str(job), "--out", str(out), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 3 and not out.exists()
     assert len(err) == 1 and "spec share" in err[0] and "< 0.95" in err[0], err
-    assert "band 29.7-30.3 um" in err[0]
+    assert "band 27.0-33.0 um" in err[0] and "thin" in err[0]
     # and written anyway when asked, with the figures in the JSON
     js = tmp_path / "out.json"
     code = main(["paint", str(job), "--out", str(out), "--json", str(js), "--quiet",
