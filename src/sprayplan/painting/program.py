@@ -223,7 +223,7 @@ class ProgramSummary:
             lines.append(f"{key.replace('_', ' '):<20}{ratio:>16.4f}  {holds:<6}{joint}")
         lines.append("(joint limits on the whole program; TCP speed where the gun can paint)")
         if self.slow_downs:
-            lines += ["", "slow-downs over the part (below 95 % of the set speed):"]
+            lines += ["", "slow-downs where the gun paints (below 95 % of the set speed):"]
             for d in self.slow_downs:
                 x, y, z = d.position
                 lines.append(
