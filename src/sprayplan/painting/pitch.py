@@ -70,7 +70,7 @@ import numpy as np
 from scipy.special import betainc
 
 from ..errors import ScenarioError
-from .film import SprayPattern, stroke_integral, stroke_profile
+from .film import SprayPattern, _positive, _shape_area, stroke_integral, stroke_profile
 
 __all__ = [
     "RippleRow",
@@ -97,31 +97,10 @@ _PERIOD_SAMPLES = 2000  # midpoint samples of one period for the ripple
 _COUNT_TOL = 1e-9  # slack in ceil() of the stroke count (as the stroke planners)
 
 
-def _number(field: str, value: object, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ScenarioError(field, value, f"must be a number {unit}, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ScenarioError(field, value, f"must be finite {unit}, got {x}")
-    return x
-
-
-def _positive(field: str, value: object, unit: str) -> float:
-    x = _number(field, value, unit)
-    if not x > 0.0:
-        raise ScenarioError(field, value, f"must be > 0 {unit}, got {x}")
-    return x
-
-
 def _check_pattern(pattern: object) -> SprayPattern:
     if not isinstance(pattern, SprayPattern):
         raise TypeError(f"pattern must be a SprayPattern, got {type(pattern).__name__}")
     return pattern
-
-
-def _shape_area(pattern: SprayPattern) -> float:
-    """``a b B(1/2, β2) B(1/2, β1 + 1/2)`` [m²]: the flux's plane integral per unit f_max."""
-    return pattern.total_flux / pattern.build_rate_um_s
 
 
 def _periodic_sum(pattern: SprayPattern, pitch: float, x: np.ndarray) -> np.ndarray:
