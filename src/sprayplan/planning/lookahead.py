@@ -7,16 +7,14 @@ Speeds: ``v`` is the TCP speed along the path [m/s]; ``x = v^2`` [m^2/s^2] is th
 variable in which the joint acceleration along the path is affine,
 ``qdd = q'(s) * (dx/ds) / 2 + q''(s) * x``.
 
-The exact passes walk the ramps in Python loops here; where the compiled kernels are in use
-(:mod:`sprayplan.kernels.compiled`) the same walks run compiled (:mod:`sprayplan.kernels.plan_kernel`), with
-the same bits.
+The exact passes walk the ramps in Python loops here. A plan with the compiled kernels in use
+does not call them: it runs both passes in one compiled call,
+:func:`sprayplan.kernels.plan_kernel.plan_passes`.
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from ..kernels import compiled
 
 __all__ = [
     "constant_speed_accelerations",
@@ -147,11 +145,6 @@ def significant_points(v: np.ndarray, spacing: int) -> np.ndarray:
     return np.unique(np.concatenate([[0, m - 1], minima, regular]))
 
 
-def _contiguous(*arrays: np.ndarray) -> list[np.ndarray]:
-    """The arrays as C-contiguous float64 (what the compiled passes take; copies if needed)."""
-    return [np.ascontiguousarray(a, dtype=float) for a in arrays]
-
-
 def _affine_bounds_forward(
     dq: np.ndarray, ddq: np.ndarray, a: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -192,11 +185,6 @@ def forward_pass(
     """
     a = np.broadcast_to(np.asarray(acceleration_limit, dtype=float), np.shape(dq))
     cap = np.asarray(x_cap, dtype=float)
-    kernel = compiled.kernel()
-    if kernel is not None and len(cap) >= 2:
-        x = np.empty(len(cap))
-        kernel.forward_pass(*_contiguous(s, cap, dq, ddq, a), float(x_start), TINY, x)
-        return x
     A, B = _affine_bounds_forward(dq, ddq, a)
     ds2 = 2.0 * np.diff(s)
     m = len(cap)
@@ -241,12 +229,6 @@ def backward_pass(
         (m,) ``v^2`` after the pass.
     """
     s = np.asarray(s, dtype=float)
-    kernel = compiled.kernel()
-    if kernel is not None and len(s) >= 2:
-        a = np.broadcast_to(np.asarray(acceleration_limit, dtype=float), np.shape(dq))
-        out = np.empty(len(s))
-        kernel.backward_pass(*_contiguous(s, x, dq, ddq, a), float(x_end), TINY, out)
-        return out
     a = np.broadcast_to(np.asarray(acceleration_limit, dtype=float), np.shape(dq))[:-1]
     h2 = 2.0 * np.diff(s)[:, None]
     c = ddq[:-1] - dq[:-1] / h2  # coefficient of x_k
