@@ -116,6 +116,28 @@ def _ray_hits(
     return dist, face
 
 
+#: A gun axis that misses the mesh by less than this at the standoff still aims at the part
+#: (the outline of a meshed part is jagged at the scale of its faces; the panel tests allow
+#: the same 1 mm).
+OFF_PART_TOLERANCE = 1e-3
+
+
+def _off_part(part, tip, axis, standoff, face_of) -> float:
+    """Share of the cast gun axes that miss the part by more than :data:`OFF_PART_TOLERANCE`."""
+    missed = np.flatnonzero(face_of < 0)
+    if not len(missed):
+        return 0.0
+    aim = tip[missed] + standoff * axis[missed]
+    # the outline: the edges of one face only
+    edges = part.edges_sorted[trimesh.grouping.group_rows(part.edges_sorted, require_count=1)]
+    a, b = part.vertices[edges[:, 0]], part.vertices[edges[:, 1]]
+    ab = b - a
+    rel = aim[:, None, :] - a[None, :, :]
+    s = np.clip(np.einsum("mej,ej->me", rel, ab) / np.einsum("ej,ej->e", ab, ab), 0.0, 1.0)
+    gap = np.linalg.norm(rel - s[:, :, None] * ab[None, :, :], axis=2).min(axis=1)
+    return float(np.count_nonzero(gap > OFF_PART_TOLERANCE) / len(face_of))
+
+
 def part_figures(
     program: CsvProgram,
     robot,
@@ -156,6 +178,7 @@ def part_figures(
     idx = np.flatnonzero(on)
     cast = idx[np.linspace(0, len(idx) - 1, min(max_rays, len(idx))).astype(int)]
     dist, face_of = _ray_hits(part, tip[cast], axis[cast], standoff)
+    face_of_all = face_of
     ray_of = np.flatnonzero(face_of >= 0)
     dist, face_of = dist[ray_of], face_of[ray_of]
     cos = np.einsum("ij,ij->i", -part.face_normals[face_of], axis[cast][ray_of])
@@ -188,7 +211,7 @@ def part_figures(
         at_speed=at_speed,
         standoff_p95=float(np.percentile(np.abs(dist - standoff), 95)) if len(dist) else np.inf,
         angle_p95=float(np.percentile(angle, 95)) if len(angle) else np.inf,
-        off_part=1.0 - len(np.unique(ray_of)) / len(cast),
+        off_part=_off_part(part, tip[cast], axis[cast], standoff, face_of_all),
         coverage=coverage,
         bare=bare,
     )
