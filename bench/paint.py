@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, value, target, met in rows:
         print(f"{name:<{width}}  {value:>11.4g}  {target:<14} {'yes' if met else 'NO'}")
     out = ROOT / "bench" / "paint.json"
-    out.write_text(json.dumps([dict(zip(("name", "measured", "target", "met"), r)) for r in rows],
+    out.write_text(json.dumps([dict(zip(("name", "measured", "target", "met"), r, strict=True)) for r in rows],
                               indent=2))
     print(f"saved to {out}")
     return 0

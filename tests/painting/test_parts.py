@@ -41,7 +41,7 @@ DEFAULT = ("panel_hole", "panel_ragged", "closed_box")
 NOT_YET = {  # what bench/parts.py measured last; the acceptance figures are not met there
     "cylinder_horizontal": "the horizontal raster's lower turns leave reach (a singular wrist "
     "nearer); vertical misses a limit by 1.7 %",
-    "dish": "0.4 % of the gun-on axes (the first or last sample of a stroke) miss the rim by > 1 mm",
+    "dish": "0.4 % of the gun-on axes (a stroke's first or last sample) miss the rim by > 1 mm",
 }
 
 

@@ -825,7 +825,7 @@ def _kernel_module():
 
 @functools.cache
 def _product_mode() -> int | None:
-    """The kernel's :func:`~sprayplan.kernels.ik_kernel.product_mode`; computing it loads the kernel."""
+    """The kernel's :func:`~.ik_kernel.product_mode`; computing it loads the kernel."""
     return _kernel_module().product_mode()
 
 

@@ -227,7 +227,7 @@ class CartesianPath:
         return half * gauss_sum(self._speed_u(nodes.ravel()).reshape(nodes.shape))
 
     def _kernel_args(self) -> tuple:
-        """The arrays the compiled arc length needs (:mod:`sprayplan.kernels.plan_kernel`), built once.
+        """The arrays the compiled arc length needs (:mod:`~.plan_kernel`), built once.
 
         ``(guess coefficients (4, j, 1), guess breakpoints, derivative knots, derivative
         coefficients (c, 3), its degree, Gauss nodes, Gauss weights)``.
