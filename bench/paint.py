@@ -85,13 +85,25 @@ def collision_rows(job, runs: int, label: str) -> list[tuple[str, float, str, bo
     t_ours, t_theirs = statistics.median(ours), statistics.median(theirs)
     n = len(tr.q)
     return [
-        (f"{label}: collision check [s] ({n} samples, {cm.n_pairs} pairs)", t_ours, "<= 0.3",
-         t_ours <= 0.3),
+        (
+            f"{label}: collision check [s] ({n} samples, {cm.n_pairs} pairs)",
+            t_ours,
+            "<= 0.3",
+            t_ours <= 0.3,
+        ),
         (f"{label}: configurations certified / s", n / t_ours, ">= 50,000", n / t_ours >= 50_000),
-        (f"{label}: check / computeCollisions per sample", t_ours / t_theirs, "< 1 (faster)",
-         t_ours < t_theirs),
-        (f"{label}: collision free, least clearance [mm]", 1000 * report.min_clearance_m, "-",
-         report.collision_free),
+        (
+            f"{label}: check / computeCollisions per sample",
+            t_ours / t_theirs,
+            "< 1 (faster)",
+            t_ours < t_theirs,
+        ),
+        (
+            f"{label}: collision free, least clearance [mm]",
+            1000 * report.min_clearance_m,
+            "-",
+            report.collision_free,
+        ),
     ]
 
 
@@ -121,8 +133,12 @@ def main(argv: list[str] | None = None) -> int:
     for name, value, target, met in rows:
         print(f"{name:<{width}}  {value:>11.4g}  {target:<14} {'yes' if met else 'NO'}")
     out = ROOT / "bench" / "paint.json"
-    out.write_text(json.dumps([dict(zip(("name", "measured", "target", "met"), r, strict=True)) for r in rows],
-                              indent=2))
+    out.write_text(
+        json.dumps(
+            [dict(zip(("name", "measured", "target", "met"), r, strict=True)) for r in rows],
+            indent=2,
+        )
+    )
     print(f"saved to {out}")
     return 0
 

@@ -2,10 +2,10 @@
 
 A panel whose spec (99.5 % of the area within +-10 %) the stroke layout alone misses at its
 along-stroke ends (the gun may not paint past the outline: ``gun.extend: 0``, as where the
-part's surroundings must stay clean): the loop slows the gun where the film is thin and keeps
-a round only if the share in the band grew. Checked from the CSV and the film map with NumPy alone: every
-joint limit by finite differences, the TCP speed by forward kinematics, the share in band.
-"""
+part's surroundings must stay clean): the loop slows the gun where the film is thin and keeps a
+round only if the share in the band grew. Checked from the CSV and the film map with NumPy
+alone: every joint limit by finite differences, the TCP speed by forward kinematics, the share
+in band. """
 
 from __future__ import annotations
 
@@ -44,7 +44,9 @@ def test_the_loop_raises_the_share_in_band_and_keeps_only_gains(tuned):
     shares = doc["film_loop_shares"]
     assert len(shares) >= 2, "the layout alone met the spec: the loop was not exercised"
     kept = doc["film_loop_rounds_kept"]
-    assert kept >= 1 and all(b > a for a, b in zip(shares[:kept], shares[1 : kept + 1], strict=True))
+    assert kept >= 1 and all(
+        b > a for a, b in zip(shares[:kept], shares[1 : kept + 1], strict=True)
+    )
     # the share written is the best one, and it is the film map's own, by NumPy
     with np.load(mp) as data:
         film, w = data["film_um"], data["weights"]
