@@ -276,17 +276,16 @@ def _refuse_violation(result: Plan | Program, allow: bool) -> None:
     print(f"{_PROG}: warning: written although it breaks a limit: {violation}", file=sys.stderr)
 
 
-def _refuse_unacceptable(check, allow: bool) -> None:
-    """Run ``check``; its :class:`AcceptanceError` (exit 3) stands unless allowed."""
-    try:
-        check()
-    except AcceptanceError as exc:
-        if not allow:
-            raise
-        print(
-            f"{_PROG}: warning: written although {exc.criterion} is missed: {exc}",
-            file=sys.stderr,
-        )
+def _refuse_unacceptable(problem: AcceptanceError | None, allow: bool) -> None:
+    """Raise ``problem`` (exit 3) unless allowed; then it is a warning."""
+    if problem is None:
+        return
+    if not allow:
+        raise problem
+    print(
+        f"{_PROG}: warning: written although {problem.criterion} is missed: {problem}",
+        file=sys.stderr,
+    )
 
 
 def _summary_json(plan: Plan, timings: bool = False) -> bytes:
@@ -415,8 +414,7 @@ def _outputs(args: argparse.Namespace, inputs: list[str]) -> dict[str, Path]:
 def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
     from .analysis.paint_report import write_paint_report
     from .painting.job import load_job
-    from .painting.paint import check_spec, paint
-    from .painting.toolpath import check_coverage
+    from .painting.paint import paint
 
     outputs = _outputs(args, [args.job])
     fmt = _format(args, outputs.get("out"))
@@ -428,10 +426,7 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
         progress.close()
     program = result.program
     _refuse_violation(program, args.allow_violations)
-    _refuse_unacceptable(program.check_clearance, args.allow_violations)
-    _refuse_unacceptable(lambda: check_spec(result), args.allow_violations)
-    if result.tool_path is not None:
-        _refuse_unacceptable(lambda: check_coverage(result.tool_path), args.allow_violations)
+    _refuse_unacceptable(result.unacceptable(), args.allow_violations)
     if "out" in outputs:
         events = [(e.time, e.state) for e in program.trigger]
         write_trajectory(

@@ -213,3 +213,14 @@ def test_the_view_draws_the_obstacles_and_the_closest_approach(tmp_path):
     assert "beam" in names and "closest approach" in names
     seg = fig["data"][names.index("closest approach")]
     np.testing.assert_allclose([seg["x"][0], seg["y"][0], seg["z"][0]], a, atol=1e-6)
+
+
+def test_a_batch_refuses_the_colliding_job_and_writes_the_others(tmp_path, capsys):
+    fixture = {"box": {"center": [1.8, 1.32, 1.55], "size": [0.06, 0.06, 0.06]}, "name": "fixture"}
+    bad = _with_cell(tmp_path, "fixture", {"obstacles": [fixture]})
+    out = tmp_path / "batch"
+    code = main(["batch", str(bad), str(JOBS / "panel.yaml"), "--out-dir", str(out), "--quiet"])
+    printed = capsys.readouterr().out
+    assert code == 1
+    assert not (out / "fixture.csv").exists() and (out / "panel.csv").exists()
+    assert "clearance missed, nothing written" in printed and "fixture" in printed

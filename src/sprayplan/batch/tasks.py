@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import LimitViolation, OutputError, ScenarioError, SprayPlanError
+from ..errors import AcceptanceError, LimitViolation, OutputError, ScenarioError, SprayPlanError
 from ..export import check_output_path, write_csv
 from ..painting.job import is_job_file, load_job
 from ..painting.paint import paint
@@ -190,6 +190,7 @@ def run_task(task: Task) -> Record:
                 program = result.program
                 figures = _job_figures(result.to_dict())
                 violation, trajectory = program.violation(), program.trajectory
+                violation = violation or result.unacceptable()  # clearance, spec, coverage
                 extra = program.extra_columns()
             else:
                 plan = plan_scenario(load_scenario(source))
@@ -204,6 +205,9 @@ def run_task(task: Task) -> Record:
             record = Record(task.index, task.name, kind, status, figures, None, (task.output,))
         except LimitViolation as exc:
             error = f"output breaks a limit, nothing written: {_one_line(exc)}"
+            record = Record(task.index, task.name, kind, Status.FAILED, figures, error)
+        except AcceptanceError as exc:
+            error = f"{exc.criterion} missed, nothing written: {_one_line(exc)}"
             record = Record(task.index, task.name, kind, Status.FAILED, figures, error)
         except SprayPlanError as exc:
             record = Record(task.index, task.name, kind, Status.FAILED, figures, _one_line(exc))

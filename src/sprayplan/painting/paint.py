@@ -43,7 +43,7 @@ from .part import SurfaceGrid
 from .program import Program, ProgramPath, plan_program
 from .spec import SpecFigures, boundary_distance, spec_figures, spec_shortfall_message
 from .strokes import across_extent
-from .toolpath import ToolPath, plan_tool_path
+from .toolpath import ToolPath, check_coverage, plan_tool_path
 from .tuning import Tuning, calibrate, tune
 
 __all__ = [
@@ -202,6 +202,23 @@ class PaintResult:
         if self.film is not None:
             doc.update(self.film.to_dict())
         return doc
+
+    def unacceptable(self) -> AcceptanceError | None:
+        """The first criterion the job accepts it by that the program misses, or ``None``.
+
+        In order: the clearance in the cell (:meth:`Program.check_clearance`), the film spec
+        (:func:`check_spec`), the coverage of the part (:func:`~.toolpath.check_coverage`).
+        Every command that writes a program refuses it on this, like a broken limit.
+        """
+        checks = [self.program.check_clearance, lambda: check_spec(self)]
+        if self.tool_path is not None:
+            checks.append(lambda: check_coverage(self.tool_path))
+        for check in checks:
+            try:
+                check()
+            except AcceptanceError as exc:
+                return exc
+        return None
 
     def settings_table(self) -> str:
         """What the planner chose for the film: pitch, outer strokes, speed, build rate."""
