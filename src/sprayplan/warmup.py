@@ -1,7 +1,8 @@
 """Build the compiled kernels at install time: ``python -m sprayplan.warmup``.
 
-Compiles the IK kernel and the planner's stage kernels by planning the paper's path with
-them (``IKBackend.COMPILED``), which fills numba's cache, then writes the stamp that lets
+Compiles the IK kernel and the planner's stage kernels by planning a short path with them
+(``IKBackend.COMPILED``) and running the refinement's kernel, which fills numba's cache with
+every kernel a plan runs (a batch right after it compiles nothing), then writes the stamp that lets
 ``IKBackend.AUTO`` use them (:func:`sprayplan.kernels.compiled.ready`). ``make`` runs it after
 ``pip install``; without it every run plans with NumPy and pinocchio and never compiles.
 Run it once per installation (again after upgrading numba or sprayplan).
@@ -17,13 +18,14 @@ from scipy.spatial.transform import Rotation
 
 
 def main() -> int:
+    """Compile every kernel (numba caches them) and write the stamp; 1 where they cannot run."""
+    from .kernels import compiled
     from .kinematics.ik import IKBackend, IKSettings
     from .kinematics.path import CartesianPath
     from .kinematics.robot import Robot
     from .planning.limits import Limits
-    from .planning.planner import plan
+    from .planning.planner import _tighten, plan
     from .planning.results import PlannerSettings
-    from .kernels import compiled
 
     start = time.perf_counter()
     if compiled.load() is None:
@@ -38,6 +40,10 @@ def main() -> int:
     settings = PlannerSettings(ik=IKSettings(backend=IKBackend.COMPILED))
     for jerk in (limits, Limits.for_robot(robot, 0.5, np.radians(400))):
         plan(robot, path, jerk, settings)
+    # the refinement's kernel, which these plans (within every limit at once) never reach
+    with compiled.use(IKBackend.COMPILED):
+        ones = np.ones(8)
+        _tighten(ones, ones, ones, np.linspace(0, 1, 8), np.linspace(0, 1, 8), 0.5 * ones, 0.1, 0.1)
     stamp = compiled.write_stamp()
     print(f"sprayplan: compiled kernels built in {time.perf_counter() - start:.1f} s ({stamp})")
     return 0
