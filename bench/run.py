@@ -15,8 +15,8 @@ What is measured (targets from the issue):
   the same with pinocchio's IK and the NumPy stages, what a single plan in a fresh process
   runs, for reference;
 * the planner's stages after IK (``plan_joint_path``) against TOPP-RA's solve: <= 0.1, with
-  the compiled stages (the NumPy stages for reference). Both give the same bits: the CSV of
-  a plan is byte-identical either way (``tests/test_plan_kernel.py``);
+  the compiled stages (the NumPy stages for reference). Both agree within the kernels'
+  contract (:mod:`sprayplan.kernels`; ``tests/kernels/test_plan_kernel.py``);
 * IK time per sample (``solve_path``, compiled kernel: <= 2 us; pinocchio for reference) and
   Newton iterations per sample;
 * the whole ``sprayplan plan`` command on the paper's scenario, one process each (median of 3),
