@@ -16,8 +16,8 @@ No compile inside a user's run: the kernels are compiled at install time by
 ``python -m sprayplan.warmup`` (``make`` runs it), which fills numba's cache and writes
 a stamp beside it (numba's version and a hash of the kernel sources, :func:`ready`). AUTO uses
 the kernels only where that stamp matches; a process without it runs NumPy and never blocks
-on a compile (measured on a 2-core EPYC: compiling the IK kernel 21 s and the stage kernels
-61 s, on their first use in a run). ``sprayplan doctor`` says which is in use and why.
+on a compile (the warm-up takes 93 s from an empty cache on a 2-core machine, 2 s with it
+filled). ``sprayplan --version`` says whether they are in use and why.
 
 The IK's backend setting (:class:`sprayplan.kinematics.ik.IKBackend`, ``settings.ik.backend``)
 chooses them for a whole plan, as it chooses the compiled IK kernel:
@@ -80,7 +80,7 @@ _planned = [0]  # path samples planned in this process without the kernels (AUTO
 
 
 def loaded() -> ModuleType | None:
-    """:mod:`sprayplan.kernels.plan_kernel` if this process has loaded it (and it is exact here)."""
+    """:mod:`sprayplan.kernels.plan_kernel` if this process has loaded it (and it agrees here)."""
     module = _MODULE[0]
     return module if isinstance(module, ModuleType) else None
 

@@ -1,16 +1,17 @@
 """Compiled kernels of the path's arc length and of the planner's stages after IK (numba).
 
-Nothing imports this module at ``import sprayplan``: :mod:`sprayplan.kernels.compiled` loads it where
-the IK backend setting asks for it or where it pays, so that a single plan in a fresh process
-never imports numba. Loading it in a process where numba runs already (the compiled IK) costs
-about 40 ms (the load-time check :func:`exact`, from numba's cache) and 45 ms more in the
-first plan (the other functions from the cache); compiling it the first time on an
-installation about 15 s (cached beside this file or in numba's user-wide cache; compiled in
-every process where neither is writable, see :data:`CACHED`, which AUTO then never does).
+Nothing imports this module at ``import sprayplan``: :mod:`~sprayplan.kernels.compiled`
+loads it where the IK backend setting asks for it or where it pays, so that a single plan in
+a fresh process never imports numba. Loading it in a process where numba runs already (the
+compiled IK) costs about 40 ms (the load-time check :func:`agrees`, from numba's cache) and
+45 ms more in the first plan; it is compiled at install time by ``python -m
+sprayplan.warmup`` (cached beside this file or in numba's user-wide cache; where neither is
+writable AUTO never loads it).
 
-Every kernel repeats, operation for operation, the floating-point arithmetic of the NumPy and
-SciPy code it replaces, so that both give the same bits (``tests/test_plan_kernel.py``; the
-CSV of a plan is byte-identical either way):
+Every kernel repeats the floating-point arithmetic of the NumPy and SciPy code it replaces,
+in its order, so that both agree within the contract of :mod:`sprayplan.kernels` (1e-9 rad,
+1e-9 s, 1e-6 relative; ``tests/kernels/test_plan_kernel.py``), and bit for bit where the
+project defines the arithmetic itself (the Gauss sums):
 
 * SciPy's ``BSpline.__call__`` (``_dierckx.evaluate_spline``: ``_find_interval``, the de Boor
   recursion ``_deBoor_D``, then the sum over the ``k + 1`` coefficients from 0.0): the loops

@@ -11,8 +11,9 @@ Legendre on a fine subdivision of every knot span) and inverted by Newton's meth
 samples of :meth:`CartesianPath.sample` are a constant arc length ``ds`` apart (Eq. 1 of the
 paper), not a first-order step in ``u``. Where the planner's compiled kernels are in use
 (:mod:`sprayplan.kernels.compiled`), the arc length, its inversion and the position spline run
-compiled (:mod:`sprayplan.kernels.plan_kernel`, about 4x faster: 0.35 instead of 1.9 ms for the 2292
-samples of the paper's path) with the same bits; the orientation spline is SciPy's either
+compiled (:mod:`sprayplan.kernels.plan_kernel`: ``u_of_s`` 5.6x faster on the 2292 samples
+of the paper's path, 1.65x on the panel job's 5592), within the kernels' contract (the Gauss
+sums bit for bit, in the project's own order); the orientation spline is SciPy's either
 way, and :meth:`CartesianPath.position_at_u` skips it where only positions are needed.
 
 A spline through waypoints can stray far from the straight lines between them: two waypoints
