@@ -1,11 +1,12 @@
 """Compiled kernel of the path IK: serial-chain kinematics and the hot loop, with numba.
 
-:mod:`sprayplan.kinematics.ik` imports this module only when it uses the kernel, so ``import sprayplan``
-does not import numba. What the first use costs a process (2-core machine): numba's import
-(0.1 s) and loading the compiled functions from numba's cache (0.17 s, most of it numba's own
-start-up); the first time on an installation, compiling them (about 8 s, cached after that
-in ``__pycache__`` beside this file or numba's user-wide cache; compiled in every process
-where neither is writable, see :data:`CACHED`).
+:mod:`~sprayplan.kinematics.ik` imports this module only when it uses the kernel, so
+``import sprayplan`` does not import numba. What the first use costs a process (2-core
+machine): numba's import (0.1 s) and loading the compiled functions from numba's cache
+(0.17 s, most of it numba's own start-up). They are compiled at install time by
+``python -m sprayplan.warmup`` (with the stage kernels, 93 s on an empty cache), cached in
+``__pycache__`` beside this file or numba's user-wide cache; where neither is writable,
+:data:`CACHED`, AUTO never loads them.
 
 The kernel repeats, operation for operation, the floating-point arithmetic of the code it
 replaces, so that both give the same bits (tested in ``tests/test_ik_kernel.py``):

@@ -934,8 +934,9 @@ def ppoly_eval(c, brk, x, out):
 # ---------------------------------------------------------------------- arc length
 @_jit(inline="always")
 def _gl_row(v, w):
-    """One row of the 8-point Gauss sum, left to right as
-    :func:`sprayplan.kinematics.path.gauss_sum` (no fused multiply-add).
+    """One row of the 8-point Gauss sum, left to right (no fused multiply-add).
+
+    As :func:`sprayplan.kinematics.path.gauss_sum`.
     """
     acc = v[0] * w[0]
     for j in range(1, 8):
@@ -1222,7 +1223,7 @@ def agrees() -> bool:
 @_jit
 def speed_limits(s, q, dq, ddq, d3q, a, v_lim, jerk, speed, speed2, sample_time, top,
                  qdd_c, t_min, v_eq4, v_accel, v_cap, x_jerk):  # fmt: skip
-    """The arrays of :func:`sprayplan.planning.planner.speed_limits` from the joint spline's derivatives.
+    """The arrays of :func:`~.planner.speed_limits` from the joint spline's derivatives.
 
     Inputs: s (m,) and q (m, n), the samples; dq, ddq, d3q (m, n), the derivatives of q(s); a
     and v_lim (n,), the acceleration and velocity levels (limits times margin); jerk (n,), the
@@ -1306,7 +1307,7 @@ def _np_max(a, b):
 # ---------------------------------------------------------------------- stage 5: time law
 @_jit(inline="always")
 def _causal(y, w, before, after, slope_before, slope_after, out):
-    """:func:`sprayplan.planning.filters.causal_moving_average` of y (m,) into out (m + w - 1,)."""
+    """:func:`~.filters.causal_moving_average` of y (m,) into out (m + w - 1,)."""
     m = y.shape[0]
     total = m + 2 * (w - 1)
     c = np.empty(total + 1)
@@ -1337,7 +1338,7 @@ def time_law(s, v, t, dt, window, v_start, v_end, s_slope_start, s_slope_end, s_
     """Resampling at ``dt`` and the causal moving average of ``s(t)`` and ``v(t)``.
 
     :func:`sprayplan.planning.timing.resample` of (t, s, v), then
-    :func:`sprayplan.planning.filters.causal_moving_average` of both (:func:`sprayplan.planning.planner.
+    :func:`~.filters.causal_moving_average` of both (:func:`~.planner.
     time_profile` before its end cuts).
 
     Outputs s_f, v_f (n_out + window - 1,), n_out the number of output samples
@@ -1373,7 +1374,7 @@ def time_law(s, v, t, dt, window, v_start, v_end, s_slope_start, s_slope_end, s_
 # ---------------------------------------------------------------------- stage 6: the check
 @_jit
 def finite_differences(q, dt, two_dt, dt2, dt3, qd, qdd, qddd):
-    """:func:`sprayplan.planning.trajectory.finite_differences` of q (M, n), M >= 4, into qd, qdd, qddd.
+    """:func:`~.trajectory.finite_differences` of q (M, n), M >= 4, into qd, qdd, qddd.
 
     ``two_dt``, ``dt2``, ``dt3``: ``2.0 * dt``, ``dt**2`` and ``dt**3`` as Python computes them.
     The rows in flat loops (vectorised), the end rows after.
@@ -1416,7 +1417,7 @@ def required_factor(q, v, dt, two_dt, dt2, dt3, a_lim, v_lim, j_lim, speed, fact
     A ratio acts only where it exceeds 1, and then by its exact value: each joint's finite
     difference is first compared with 0.999 times its limit (times the period's power), and
     only one above that is divided out, with the operations of
-    :func:`sprayplan.planning.trajectory.finite_differences`; one below cannot reach 1 after rounding
+    :func:`~.trajectory.finite_differences`; one below cannot reach 1 after rounding
     and counts as 0. The factors have the NumPy code's bits; the per-sample jerk ratios
     below 1 do not (the caller compares them with 1 only).
     """
@@ -1539,7 +1540,7 @@ def _ratio_scan(kind, q, d, dt, limit, lower, upper, best, offset):
 @_jit
 def check(q, qd, qdd, qddd, dt, v_lim, a_lim, j_lim, lower, upper, pos, vel, acc, jerk, posr,
           args):  # fmt: skip
-    """The ratios of :meth:`sprayplan.planning.trajectory.Trajectory.check` (the TCP speed excepted).
+    """The ratios of :meth:`~.trajectory.Trajectory.check` (the TCP speed excepted).
 
     Outputs (n,) per-joint maxima of the ratios (velocity over the forward then the central
     differences, acceleration, jerk when ``j_lim`` has n entries, position when ``pos``) and

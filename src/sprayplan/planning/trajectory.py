@@ -4,8 +4,8 @@ The derivatives ``qd``, ``qdd`` and ``qddd`` are finite differences of the joint
 the output period, the same numbers a controller or an outside check would compute from the
 CSV; :meth:`Trajectory.check` compares them, the joint samples themselves (against the
 position limits) and the TCP speed by forward kinematics of the joint samples with the limits.
-Both run compiled where the compiled kernels are in use (:mod:`sprayplan.kernels.compiled`), with the
-same numbers.
+Both run compiled where the compiled kernels are in use (:mod:`~sprayplan.kernels.compiled`),
+with the same numbers.
 """
 
 from __future__ import annotations
@@ -284,7 +284,7 @@ class Trajectory:
     def _check_compiled(
         self, kernel, limits: Limits, robot, tcp_positions: np.ndarray | None
     ) -> LimitCheck:
-        """:meth:`check` by the compiled kernel (:mod:`sprayplan.kernels.plan_kernel`): the same numbers."""
+        """:meth:`check` by the compiled kernel (:mod:`~.plan_kernel`): the same numbers."""
         M, n = self.q.shape
         vel, acc, jerk, pos_r = (np.empty(n) for _ in range(4))
         args = np.empty(4, dtype=np.int64)
