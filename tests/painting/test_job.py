@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import re
 from pathlib import Path
 
@@ -358,3 +359,16 @@ def test_panel_out_of_reach_message_names_where(tmp_path, capsys):
     line = capsys.readouterr().err.strip()
     coordinates = r"-?\d+\.\d+,\s*-?\d+\.\d+,\s*-?\d+\.\d+"
     assert re.search(r"\bstroke \d+", line) or re.search(coordinates, line), line
+
+
+def test_a_job_from_a_stream_reads_its_mesh_from_the_current_directory(tmp_path, monkeypatch):
+    # the door job piped in: "door.stl" is where the user stands, not next to /proc/<pid>/fd
+    monkeypatch.chdir(JOBS)
+    r, w = os.pipe()
+    os.write(w, (JOBS / "door.yaml").read_bytes())
+    os.close(w)
+    try:
+        job = load_job(f"/dev/fd/{r}")
+    finally:
+        os.close(r)
+    assert isinstance(job.part, MeshPart) and Path(job.part.source).resolve() == DOOR_STL

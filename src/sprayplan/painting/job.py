@@ -49,6 +49,7 @@ from ..scenario import (
     read_limits,
     read_robot_and_positions,
     read_timing,
+    relative_base,
 )
 from ..yamldoc import Reader, describe, read_document
 from .film import SprayPattern
@@ -407,7 +408,7 @@ def load_job(path: str | os.PathLike[str]) -> Job:
         raise rd.fail([], data, f"the top level of {source} must be a mapping of fields")
     rd.check_duplicate_keys(node, [])
     top = rd.mapping(data, [], _TOP_REQUIRED, _TOP_OPTIONAL)
-    base = source.resolve().parent
+    base = relative_base(source)  # the current directory for a job read from a stream
     robot, (seed_q, home_q) = read_robot_and_positions(rd, top, base, ("seed_q", "home_q"))
     limits = read_limits(rd, top["limits"], robot)
     sample_time, output_dt = read_timing(rd, top)
