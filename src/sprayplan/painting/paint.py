@@ -444,6 +444,7 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
         job, program, film, tuning = tune(
             job,
             grid,
+            interior,
             program,
             film,
             lambda j, f: make_film(j, grid, f).spec,

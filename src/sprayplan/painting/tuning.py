@@ -129,12 +129,13 @@ def speed_cap_from_film(
     return cap
 
 
-def tune(job, grid, program, film, figures, replan, run_film, rounds: int = ROUNDS):
+def tune(job, grid, interior, program, film, figures, replan, run_film, rounds: int = ROUNDS):
     """Rounds of :func:`speed_cap_from_film`, each kept only if the share in band grew.
 
     Args:
         job: the calibrated job.
         grid: the film's surface grid.
+        interior: (P,) bool, the points inside the edge margin (what :func:`calibrate` uses).
         program: its program.
         film: (P,) its film [µm].
         figures: ``figures(job, film) -> SpecFigures`` over the whole part.
@@ -148,23 +149,16 @@ def tune(job, grid, program, film, figures, replan, run_film, rounds: int = ROUN
     best = figures(job, film)
     shares = [best.spec_share]
     accepted = 0
-    interior = None
     for _ in range(rounds):
         if best.spec_met:
             break
         cap = speed_cap_from_film(job, program, grid, film)
         trial = replan(job, cap)
         trial_film = run_film(job, trial)
-        if interior is None:
-            from .spec import boundary_distance
-
-            margin = job.brush.fan_width / 2 if job.film.margin is None else job.film.margin
-            interior = boundary_distance(job.part, grid, job.film.spacing) >= margin
-            if not interior.any():
-                interior = np.ones(len(grid), dtype=bool)
-        trial_job, _, trial_film = calibrate(
+        trial_job, replanned, trial_film = calibrate(
             job, grid, trial_film, interior, lambda j, cap=cap: replan(j, cap), run_film
         )
+        trial = replanned or trial  # a given flow: re-planned at the calibrated speed
         fig = figures(trial_job, trial_film)
         shares.append(fig.spec_share)
         if fig.spec_share <= best.spec_share:
