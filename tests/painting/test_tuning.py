@@ -76,3 +76,24 @@ def test_the_tuned_program_holds_every_limit_and_slows_only_where_it_paints(tune
     assert speed[on].max() <= top
     # somewhere over the part the gun runs slower than the set speed: the loop's cap
     assert np.quantile(speed[on], 0.05) < 0.97 * top
+
+
+def test_with_the_guns_flow_given_the_planner_sets_the_speed_for_the_thickness(tmp_path):
+    job = yaml.safe_load((JOBS / "panel.yaml").read_text())
+    job["brush"]["build_rate_um_s"] = 250.0  # less than the 0.8 m/s raster needs for 30 um
+    path = tmp_path / "flow.yaml"
+    path.write_text(yaml.safe_dump(job))
+    out, js = tmp_path / "flow.csv", tmp_path / "flow.json"
+    assert main(["paint", str(path), "--out", str(out), "--json", str(js), "--quiet"]) == 0
+    doc = json.loads(js.read_text())
+    assert doc["build_rate_um_s"] == 250.0  # the gun's, as given
+    assert doc["paint_speed_m_s"] < 0.8 * 0.95  # slower than the fastest allowed
+    assert doc["film_mean_um"] == pytest.approx(30.0, rel=0.01)  # re-planned to the mean
+    # and the written TCP speed where the gun paints is at most the speed it was planned at
+    robot = Robot.builtin("painter6")
+    table = np.genfromtxt(out, delimiter=",", names=True)
+    q = np.column_stack([table[f"q_{j}"] for j in robot.joint_names])
+    dt = float(table["t"][1] - table["t"][0])
+    speed = np.linalg.norm(np.diff(robot.fk_positions(q), axis=0), axis=1) / dt
+    on = (table["gun"] > 0.5)[1:] & (table["gun"] > 0.5)[:-1]
+    assert speed[on].max() <= doc["paint_speed_m_s"]
