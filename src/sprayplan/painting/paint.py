@@ -56,6 +56,7 @@ __all__ = [
     "ideal_film",
     "film_for_job",
     "make_film",
+    "film_regions",
     "check_spec",
 ]
 
@@ -289,7 +290,23 @@ def film_grid(job: Job) -> SurfaceGrid:
     return job.part.surface_grid(job.film.spacing, 0.0)
 
 
-def make_film(job: Job, grid: SurfaceGrid, film_um: np.ndarray, ideal_um=None) -> Film:
+def film_regions(job: Job, grid: SurfaceGrid) -> tuple[np.ndarray, np.ndarray]:
+    """``(interior, edge)``: the grid's points inside the edge margin, and near the outline.
+
+    Both (P,) bool: inside ``film.margin`` (half the fan width by default) of the outline, all
+    of them where the margin leaves none; within half the fan width of the outline.
+    """
+    dist = boundary_distance(job.part, grid, job.film.spacing)
+    margin = job.brush.fan_width / 2 if job.film.margin is None else job.film.margin
+    interior = dist >= margin
+    if not interior.any():
+        interior = np.ones(len(grid), dtype=bool)
+    return interior, dist < job.brush.fan_width / 2
+
+
+def make_film(
+    job: Job, grid: SurfaceGrid, film_um: np.ndarray, ideal_um=None, regions=None
+) -> Film:
     """The film over the job's grid with its figures: inside the margin, and for the spec.
 
     Args:
@@ -297,13 +314,9 @@ def make_film(job: Job, grid: SurfaceGrid, film_um: np.ndarray, ideal_um=None) -
         grid: from :func:`film_grid`.
         film_um: (P,) the trajectory's film [µm].
         ideal_um: (P,) the ideal gun's film [µm], or ``None``.
+        regions: :func:`film_regions` of the grid, when known already.
     """
-    dist = boundary_distance(job.part, grid, job.film.spacing)
-    margin = job.brush.fan_width / 2 if job.film.margin is None else job.film.margin
-    interior = dist >= margin
-    if not interior.any():
-        interior = np.ones(len(grid), dtype=bool)
-    edge = dist < job.brush.fan_width / 2
+    interior, edge = film_regions(job, grid) if regions is None else regions
     w = grid.weights
 
     def figures(f):
@@ -435,8 +448,9 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
 
     film = run_film(job, program)  # .film: the deposition model
     tuning = None
+    regions = film_regions(job, grid)
     if job.spec is not None:  # .tuning: the film in the loop, on the part itself
-        interior = make_film(job, grid, film).interior
+        interior = regions[0]
         job, replanned, film = calibrate(
             job, grid, film, interior, lambda j: _program(j, raster, progress), run_film
         )
@@ -447,7 +461,7 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
             interior,
             program,
             film,
-            lambda j, f: make_film(j, grid, f).spec,
+            lambda j, f: make_film(j, grid, f, regions=regions).spec,
             lambda j, cap: _program(j, raster, progress, cap),
             run_film,
         )
@@ -456,7 +470,7 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
     sprayed = job.spray.total_flux * float(np.count_nonzero(program.gun)) * tr.dt
     transfer = float(film @ grid.weights) / sprayed if sprayed > 0 else None
     return PaintResult(
-        job, program, make_film(job, grid, film, ideal), transfer, tool_path, tuning
+        job, program, make_film(job, grid, film, ideal, regions), transfer, tool_path, tuning
     )
 
 
