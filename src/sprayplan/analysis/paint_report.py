@@ -319,7 +319,8 @@ def _write_view(result: PaintResult, out: Path) -> str | None:
     report = result.program.clearance
     if report is not None and report.closest is not None:
         c = report.closest
-        closest = closest_points(collision_model(job), tr.q[c.index], c.body_a, c.body_b)
+        cm = collision_model(job)
+        closest = None if cm is None else closest_points(cm, tr.q[c.index], c.body_a, c.body_b)
     write_view(
         job.robot,
         tr.t,

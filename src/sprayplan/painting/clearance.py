@@ -15,6 +15,7 @@ naming the two bodies): no move can start there.
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -41,17 +42,27 @@ def part_body(part: Panel | MeshPart) -> Body:
     return mesh_body("part", np.asarray(mesh.vertices), np.asarray(mesh.faces))
 
 
-def collision_model(job) -> CollisionModel:
+def collision_model(job) -> CollisionModel | None:
     """The collision model of ``job`` (a :class:`~sprayplan.painting.job.Job`), cached on it.
 
     The robot's own collision model is built from its URDF (``robot.source``); the gun's
     shapes are those the cell knows for a built-in robot (painter6), none otherwise (then the
     gun is checked like any link). Notes of the build (a visual fallback) are warnings.
+    ``None`` (with a warning) for a robot without a URDF file (one built from a DH table):
+    there is no geometry to check.
     """
     cached = job.__dict__.get("_collision_model")
     if cached is not None:
         return cached
     robot = job.robot
+    if not Path(robot.source).is_file():
+        warnings.warn(
+            f"robot {robot.name} has no URDF file ({robot.source!r}): its program is not "
+            "checked for collisions",
+            UserWarning,
+            stacklevel=2,
+        )
+        return None
     base = robot.unlocked.name if robot.unlocked is not None else robot.name
     name = base.removesuffix("_rail")
     with warnings.catch_warnings():

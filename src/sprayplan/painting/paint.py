@@ -477,7 +477,8 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
 def _program(job: Job, raster, progress: Progress | None, speed_cap=None) -> Program:
     """The whole program over ``raster`` at the job's paint speed, checked in its cell."""
     cm = collision_model(job)  # .clearance: the robot, the part and the cell
-    check_home(job, cm)
+    if cm is not None:
+        check_home(job, cm)
     return plan_program(
         job.robot,
         raster,
