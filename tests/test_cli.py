@@ -188,7 +188,9 @@ def test_keyboard_interrupt_in_process(
 def test_sigint_while_planning(tmp_path):
     """Ctrl-C during the IK of a long run: exit code 130, no output file, no temporary file."""
     data = yaml.safe_load(PAPER.read_text())
-    data["sample_time"] = 0.0002  # 46 000 path samples: a few seconds of planning
+    # 460 000 path samples: seconds of planning even with the compiled kernels (a warm cache
+    # plans the paper's 2 292 in 27 ms), so the signal always arrives while it plans
+    data["sample_time"] = 0.00002
     scenario = tmp_path / "long.yaml"
     scenario.write_text(yaml.safe_dump(data))
     out = tmp_path / "traj.csv"

@@ -351,7 +351,8 @@ def test_ctrl_c_stops_the_pool_and_keeps_finished_results(tmp_path):
     written exits 130, keeps them whole, and leaves no temporary file and no summary."""
     fast = [write_yaml(tmp_path / "in" / f"fast{i}.yaml", STROKE) for i in range(4)]
     slow_data = yaml.safe_load(PAPER.read_text())
-    slow_data["sample_time"] = 0.0001  # 92 000 path samples: a second or more of planning
+    # 460 000 path samples: seconds of planning even with the compiled kernels warm
+    slow_data["sample_time"] = 0.00002
     slow = [write_yaml(tmp_path / "in" / f"slow{i}.yaml", slow_data) for i in range(4)]
     out = tmp_path / "out"
     proc = subprocess.Popen(
