@@ -367,16 +367,14 @@ class Program:
             return
         o = min(rep.offences, key=lambda o: o.distance_m - o.required_m)
         k = o.first_index
+        seg = next(n for n, (a, b) in self.segments.items() if a <= k <= b)
         if self.stroke[k] > 0:
             where = f"stroke {self.stroke[k]}"
+        elif seg == "path":  # off the strokes on the path: a turn, the lead-in or -out
+            after = self.stroke[: k + 1][self.stroke[: k + 1] > 0]
+            where = f"the turn after stroke {after[-1]}" if len(after) else "the lead-in"
         else:
-            seg = next(n for n, (a, b) in self.segments.items() if a <= k <= b)
-            where = {"path": "a turn or the lead-in/out", "approach": "the approach"}.get(
-                seg, "the retract"
-            )
-            if seg == "path":
-                after = self.stroke[: k + 1][self.stroke[: k + 1] > 0]
-                where = f"the turn after stroke {after[-1]}" if len(after) else "the lead-in"
+            where = f"the {seg}"  # the approach or the retract
         p = self.trajectory.position[k]
         raise AcceptanceError(
             "clearance",
