@@ -24,6 +24,11 @@ from sprayplan.export import csv_header
 from sprayplan.scenario import Scenario
 
 
+def _default_sigint() -> None:
+    """In the child, before it runs: SIGINT back to its default (pytest-xdist's workers ignore
+    it, and an ignored SIGINT is inherited: Python then installs no KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
 def test_robots_lists_the_builtins(capsys):
     assert main(["robots"]) == 0
     out = capsys.readouterr().out
@@ -199,6 +204,7 @@ def test_sigint_while_planning(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_default_sigint,  # a pytest-xdist worker ignores SIGINT; its children would
     )
     try:
         first = proc.stderr.readline()  # the first progress line: IK has started

@@ -50,6 +50,12 @@ SMALL_JOB = {
 }
 
 
+
+def _default_sigint() -> None:
+    """In the child, before it runs: SIGINT back to its default (pytest-xdist's workers ignore
+    it, and an ignored SIGINT is inherited: Python then installs no KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
 def write_yaml(path: Path, data: dict) -> str:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -371,6 +377,7 @@ def test_ctrl_c_stops_the_pool_and_keeps_finished_results(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_default_sigint,  # a pytest-xdist worker ignores SIGINT; its children would
     )
     try:
         wanted = {f"fast{i}.csv" for i in range(4)}
