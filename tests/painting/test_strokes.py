@@ -422,3 +422,22 @@ def test_mesh_facing_away(tmp_path):
     with pytest.raises(ScenarioError) as info:
         MeshPart.load(turned, xyz=(-6.0, 0, 0))
     assert info.value.field == "part.mesh"
+
+
+def test_outline_slant_is_the_tangent_of_the_outlines_angle_to_the_across_direction():
+    from sprayplan.painting.strokes import _MAX_SLANT, _outline_slant
+
+    across, along = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+    p = np.zeros(3)
+
+    def outline(direction):  # one edge through p, and a far one that must not be taken
+        d = np.asarray(direction, dtype=float)
+        a = np.array([-d, [0.0, 5.0, 5.0]])
+        return a, a + np.array([2 * d, [0.0, 0.0, 0.1]])
+
+    assert _outline_slant(outline([0, 0, 1]), p, along, across) == pytest.approx(0.0, abs=1e-12)
+    assert _outline_slant(outline([0, 1, 1]), p, along, across) == pytest.approx(1.0)
+    angle = np.radians(30)  # the outline 30 deg off the across direction: tan 30 deg
+    edge = [0, np.sin(angle), np.cos(angle)]
+    assert _outline_slant(outline(edge), p, -along, across) == pytest.approx(np.tan(angle))
+    assert _outline_slant(outline([0, 1, 0]), p, along, across) == _MAX_SLANT  # along it

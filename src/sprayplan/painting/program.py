@@ -772,8 +772,12 @@ def plan_program(
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     prog = program_path(raster, approach)
-    if gun.extend > 0.0:  # paint that far beyond the outline along each stroke
-        spans = prog.spray_spans + np.array([-gun.extend, gun.extend])
+    if gun.extend > 0.0:  # paint that far past the outline along each stroke, further where
+        # the outline is slanted (half a pitch times its slant: the neighbour's end lies that
+        # much further out), within the stroke's run-on
+        past = gun.extend + 0.5 * raster.brush.pitch * raster.slants
+        past = np.minimum(past, 0.9 * raster.run_on)
+        spans = prog.spray_spans + np.column_stack([-past[:, 0], past[:, 1]])
         prog = dataclasses.replace(prog, spray_spans=spans)
     timings["program path"] = time.perf_counter() - clock
     try:

@@ -39,6 +39,10 @@ class RasterPath:
             the part, stroke by stroke [m] (``[paint_start, paint_end]``).
         arc_length: (N,) cumulative chord length of ``positions`` from the start [m].
         brush: the brush the strokes were made for.
+        slants: (n_strokes, 2) the outline's slant where each stroke crosses it, at its paint
+            start and end (:attr:`~.strokes.Stroke.slant`); zeros if not given.
+        run_on: (n_strokes, 2) the run-in before each paint span and the run-out after it
+            [m] (how far the gun may paint past the outline); zeros if not given.
     """
 
     positions: np.ndarray
@@ -47,6 +51,8 @@ class RasterPath:
     paint_spans: np.ndarray
     arc_length: np.ndarray
     brush: Brush
+    slants: np.ndarray | None = None
+    run_on: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "positions", _frozen(self.positions))
@@ -55,6 +61,12 @@ class RasterPath:
         object.__setattr__(self, "stroke", stroke)
         object.__setattr__(self, "paint_spans", _frozen(self.paint_spans))
         object.__setattr__(self, "arc_length", _frozen(self.arc_length))
+        n_strokes = len(self.paint_spans)
+        for name in ("slants", "run_on"):
+            value = getattr(self, name)
+            object.__setattr__(
+                self, name, _frozen(np.zeros((n_strokes, 2)) if value is None else value)
+            )
         n = len(self.positions)
         if not (len(self.rotations) == len(self.stroke) == len(self.arc_length) == n):
             raise PathError("positions, rotations, stroke and arc_length differ in length")
@@ -195,12 +207,13 @@ def join_strokes(
     if np.any(chords <= 1e-12):
         raise PathError("the joined path has two equal consecutive points")
     arc = np.concatenate([[0.0], np.cumsum(chords)])
-    spans = []
+    spans, run_on = [], []
     for stroke, (first, last) in zip(strokes, bounds, strict=True):
         scale = (arc[last] - arc[first]) / stroke.length  # 1 but for rounding on curves
         spans.append(
             [arc[first] + stroke.paint_start * scale, arc[first] + stroke.paint_end * scale]
         )
+        run_on.append([stroke.paint_start * scale, (stroke.length - stroke.paint_end) * scale])
     return RasterPath(
         positions=all_positions,
         rotations=Rotation.concatenate(rotations),
@@ -208,4 +221,6 @@ def join_strokes(
         paint_spans=np.array(spans),
         arc_length=arc,
         brush=brush,
+        slants=np.array([s.slant for s in strokes], dtype=float),
+        run_on=np.array(run_on),
     )

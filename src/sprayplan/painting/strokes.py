@@ -227,6 +227,9 @@ class Stroke:
         rotations: the k TCP orientations (one scipy ``Rotation``).
         paint_start: arc length along the stroke where the gun comes over the part [m].
         paint_end: arc length where it leaves the part [m]; the gun is on in between.
+        slant: ``(start, end)``: how slanted the part's outline is where the stroke crosses it,
+            ``|tan|`` of its angle to the across direction (0: square to the stroke, as on a
+            panel); a film spec paints that much further past a slanted outline.
         length: arc length of the stroke, the chord length of ``points`` [m] (computed).
     """
 
@@ -234,6 +237,7 @@ class Stroke:
     rotations: Rotation
     paint_start: float
     paint_end: float
+    slant: tuple[float, float] = (0.0, 0.0)
     length: float = field(init=False)
 
     def __post_init__(self) -> None:
@@ -270,6 +274,7 @@ class Stroke:
             rotations=self.rotations[::-1],
             paint_start=self.length - self.paint_end,
             paint_end=self.length - self.paint_start,
+            slant=(self.slant[1], self.slant[0]),
         )
 
 
@@ -485,6 +490,31 @@ def _extend_rotations(rotations: Rotation, ext: np.ndarray, spacing: float) -> R
     return Rotation.concatenate([before, rotations, after])
 
 
+#: The largest outline slant kept (|tan| of the angle): an outline nearly along the stroke.
+_MAX_SLANT = 4.0
+
+
+def _outline_edges(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(m, 3) start and end points of the mesh's outline: the edges of one face only."""
+    from trimesh.grouping import group_rows
+
+    edges = mesh.edges_sorted[group_rows(mesh.edges_sorted, require_count=1)]
+    return mesh.vertices[edges[:, 0]], mesh.vertices[edges[:, 1]]
+
+
+def _outline_slant(outline, point: np.ndarray, along: np.ndarray, across: np.ndarray) -> float:
+    """``|tan|`` of the angle between the outline nearest ``point`` and the across direction."""
+    a, b = outline
+    if not len(a):
+        return 0.0
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", point - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+    k = int(np.argmin(np.linalg.norm(a + t[:, None] * ab - point, axis=1)))
+    edge = ab[k] / np.linalg.norm(ab[k])
+    along = along / max(np.linalg.norm(along), 1e-300)
+    return float(min(abs(edge @ along) / max(abs(edge @ across), 1e-9), _MAX_SLANT))
+
+
 def mesh_strokes(
     part: MeshPart, brush: Brush, raster: Raster, *, spacing: float = 0.005
 ) -> tuple[Stroke, ...]:
@@ -525,6 +555,7 @@ def mesh_strokes(
     if not spacing > 0.0:
         raise PathError(f"spacing must be > 0, got {spacing!r}")
     fm = part.facing_mesh
+    outline = _outline_edges(fm)  # where the strokes cross it, how slanted it is
     center, normal = part.center, part.normal
     d, across = raster.axes(normal, part.up, part.right)
     proj = (fm.vertices - center) @ across
@@ -600,8 +631,16 @@ def mesh_strokes(
                 [[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
             )
             paint = chord[[n_ext, n_ext + len(tcp) - 1]]  # the part's edges, after smoothing
+            slant = (
+                _outline_slant(outline, pts[0], pts[1] - pts[0], across),
+                _outline_slant(outline, pts[-1], pts[-1] - pts[-2], across),
+            )
             stroke = Stroke(
-                points=points, rotations=rot, paint_start=float(paint[0]), paint_end=float(paint[1])
+                points=points,
+                rotations=rot,
+                paint_start=float(paint[0]),
+                paint_end=float(paint[1]),
+                slant=slant,
             )
             pieces.append(((pts[0] @ d), stroke))
         if not pieces:
