@@ -40,7 +40,7 @@ from .clearance import check_home, collision_model
 from .film import FilmFigures, SprayPattern, deposit, film_figures
 from .job import Job
 from .part import SurfaceGrid
-from .program import Program, ProgramPath, plan_program
+from .program import Program, ProgramPath, paint_past, plan_program
 from .spec import SpecFigures, boundary_distance, spec_figures, spec_shortfall_message
 from .strokes import across_extent
 from .toolpath import ToolPath, check_coverage, plan_tool_path
@@ -236,10 +236,15 @@ class PaintResult:
                     f"outer strokes {lay.edge_offset * 1000:+.1f} mm beyond the part's edges"
                 )
         if job.gun.extend > 0:
-            lines.append(
+            line = (
                 f"paint {job.gun.extend * 1000:.1f} mm past the outline at both ends of every "
                 "stroke (so that the outline gets its film)"
             )
+            raster = None if self.tool_path is None else self.tool_path.path
+            if raster is not None and raster.slants.max() > 0:
+                most = float(paint_past(job.gun, raster).max())
+                line += f", up to {most * 1000:.1f} mm where it is slanted"
+            lines.append(line)
         flow = "given" if job.flow_given else "set on the gun's flow controller"
         lines.append(
             f"paint speed {job.paint_limits.speed:.4g} m/s, build rate "

@@ -64,6 +64,7 @@ __all__ = [
     "program_path",
     "plan_program",
     "share_at_speed",
+    "paint_past",
 ]
 
 AT_SPEED_LEVEL = 0.95
@@ -601,6 +602,17 @@ def _ruckig_move(
     return samples
 
 
+def paint_past(gun: GunTiming, raster: RasterPath) -> np.ndarray:
+    """How far past the outline paint leaves the gun, (n_strokes, 2) [m], start and end.
+
+    ``gun.extend``, more where the outline is slanted (half a pitch times the slant's
+    tangent: the neighbouring stroke's end lies that much further out), within 0.9 of the
+    stroke's run-on (never into the turn).
+    """
+    past = gun.extend + 0.5 * raster.brush.pitch * raster.slants
+    return np.minimum(past, 0.9 * raster.run_on)
+
+
 def _line_moves(
     via: np.ndarray, limits: Limits, jerk: np.ndarray, scale: float, dt: float
 ) -> np.ndarray:
@@ -772,11 +784,8 @@ def plan_program(
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     prog = program_path(raster, approach)
-    if gun.extend > 0.0:  # paint that far past the outline along each stroke, further where
-        # the outline is slanted (half a pitch times its slant: the neighbour's end lies that
-        # much further out), within the stroke's run-on
-        past = gun.extend + 0.5 * raster.brush.pitch * raster.slants
-        past = np.minimum(past, 0.9 * raster.run_on)
+    if gun.extend > 0.0:  # paint past the outline along each stroke
+        past = paint_past(gun, raster)
         spans = prog.spray_spans + np.column_stack([-past[:, 0], past[:, 1]])
         prog = dataclasses.replace(prog, spray_spans=spans)
     timings["program path"] = time.perf_counter() - clock
