@@ -57,9 +57,9 @@ from .meshcheck import check_samples, estimate_samples
 from .part import MeshPart, Panel, union_part
 from .pitch import StrokeLayout, edge_extension, plan_layout, speed_for_thickness
 from .program import Approach, GunTiming
-from .raster import RasterPath, join_strokes
+from .raster import RasterPath, lay_raster
 from .spec import Spec
-from .strokes import Assembly, Brush, Raster, across_extent, part_strokes
+from .strokes import Assembly, Brush, Raster, across_extent
 
 __all__ = ["Job", "FilmGrid", "load_job", "is_job_file"]
 
@@ -177,7 +177,7 @@ class Job:
     def raster_path(self) -> RasterPath:
         """The joined strokes over the part."""
         part = self.part if self.surfaces is None else self.surfaces
-        return join_strokes(part_strokes(part, self.brush, self.raster), self.brush)
+        return lay_raster(part, self.brush, self.raster)
 
 
 def is_job_file(path: str | os.PathLike[str]) -> bool:

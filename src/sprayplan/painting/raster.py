@@ -10,6 +10,7 @@ with a jump from 0), reaching ``0.75 g`` beyond the stroke ends. The gun is off 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,9 +18,9 @@ from scipy.interpolate import make_interp_spline
 from scipy.spatial.transform import Rotation, RotationSpline, Slerp
 
 from ..errors import PathError
-from .strokes import _COUNT_TOL, Brush, Stroke, _frozen
+from .strokes import _COUNT_TOL, Brush, Stroke, _frozen, part_strokes
 
-__all__ = ["RasterPath", "join_strokes", "TURN_TANGENT"]
+__all__ = ["RasterPath", "join_strokes", "lay_raster", "TURN_TANGENT"]
 
 #: Length of the U-turn's end tangents, in units of the gap between the strokes (minimises
 #: the peak curvature of the quintic, to 2.20 / gap).
@@ -224,3 +225,16 @@ def join_strokes(
         slants=np.array([s.slant for s in strokes], dtype=float),
         run_on=np.array(run_on),
     )
+
+
+@functools.lru_cache(maxsize=8)
+def lay_raster(part, brush: Brush, raster) -> RasterPath:
+    """The strokes over ``part`` (:func:`~.strokes.part_strokes`) joined into one raster.
+
+    Laid once per ``(part, brush, raster)`` (a part by identity, the settings by value) and
+    kept for the last few: the job lays its strokes when it loads (a fan wider than the
+    part is a job error before any planning) and the tool path plans the same raster again;
+    on a mesh the surface fit behind the strokes is most of that time. The result is
+    immutable (read-only arrays), so sharing it is safe.
+    """
+    return join_strokes(part_strokes(part, brush, raster), brush)

@@ -28,8 +28,8 @@ from scipy.spatial import cKDTree
 from ..errors import AcceptanceError, ScenarioError, SprayPlanError
 from .part import MeshPart, Panel
 from .program import Program
-from .raster import RasterPath, join_strokes
-from .strokes import Assembly, Brush, Direction, Raster, part_strokes
+from .raster import RasterPath, lay_raster
+from .strokes import Assembly, Brush, Direction, Raster
 
 __all__ = [
     "Coverage",
@@ -236,7 +236,7 @@ def _try(
 ) -> Candidate:
     name = _name(raster.direction)
     try:
-        path = join_strokes(part_strokes(part, brush, raster), brush)
+        path = lay_raster(part, brush, raster)
     except SprayPlanError as exc:
         return Candidate(name, raster, None, None, None, f"no strokes: {exc}", exc)
     try:
