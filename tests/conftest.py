@@ -87,6 +87,18 @@ def write_scenario(tmp_path):
 SUMMARY: list[str] = []
 
 
+def pytest_sessionfinish(session):
+    """On a pytest-xdist worker, hand :data:`SUMMARY` to the controller, which prints it."""
+    if hasattr(session.config, "workeroutput"):
+        session.config.workeroutput["sprayplan_summary"] = list(SUMMARY)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """On the controller: the lines a worker's tests put in their :data:`SUMMARY`."""
+    SUMMARY.extend(getattr(node, "workeroutput", {}).get("sprayplan_summary", []))
+
+
 def pytest_terminal_summary(terminalreporter):
     """Print what tests put in :data:`SUMMARY`, so that it shows without ``-s``."""
     if SUMMARY:

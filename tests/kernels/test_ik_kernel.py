@@ -120,6 +120,26 @@ def test_sigma_bound_is_below_the_smallest_singular_value(painter):
     assert np.all(bound > 0)
 
 
+def test_square_solves_are_the_same_bits_in_both_paths_and_solve_the_systems():
+    """The rates' 6 x 6 solves: the kernel repeats the NumPy elimination bit for bit (pivot
+    swaps and ties included), and both solve the systems (residual and LAPACK's answer)."""
+    rng = np.random.default_rng(7)
+    A = rng.standard_normal((400, 6, 6))
+    A[:50] = np.round(A[:50])  # integer entries: equal pivots, the first one is taken
+    A[50:60] = np.eye(6)[::-1]  # every column needs a swap
+    A[:50] += 6 * np.eye(6) * (np.abs(np.linalg.det(A[:50])) < 1e-3)[:, None, None]
+    b = rng.standard_normal((400, 6))
+    x = ik.solve_square(A, b)
+    np.testing.assert_array_equal(ik_kernel.Kernel.solve_square(A, b), x)
+    cond = np.linalg.cond(A)
+    residual = np.abs(np.einsum("mij,mj->mi", A, x) - b).max(axis=1)
+    assert np.all(residual <= 1e-13 * cond * (1 + np.abs(x).max(axis=1)))
+    lapack = np.linalg.solve(A, b[..., None])[..., 0]
+    err = np.abs(x - lapack).max(axis=1) / (1 + np.abs(lapack).max(axis=1))
+    assert np.all(err <= 1e-14 * cond)
+    np.testing.assert_array_equal(x[50:60], b[50:60, ::-1])  # the reversed identity, exactly
+
+
 def test_serial_chain_refuses_other_joints_and_branches():
     model = pin.Model()
     j1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "a")

@@ -596,3 +596,43 @@ def test_auto_never_compiles_without_the_warm_ups_stamp(tmp_path):
     first, why = out.strip().splitlines()
     assert first.split() == ["True", "False"]
     assert "not built" in why and "sprayplan.warmup" in why
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("SPRAYPLAN_SLOW") != "1", reason="slow: runs with make fuzz")
+def test_the_warm_up_fills_the_cache_so_that_a_job_compiles_nothing(tmp_path):
+    """The install step's warm-up (two processes) into an empty cache, then a paper plan and a
+    door job in a fresh process with every kernel forced: no dispatcher misses the cache."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), PYTHONPATH=str(SRC))
+    done = subprocess.run(
+        [sys.executable, "-m", "sprayplan.warmup"], env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "sprayplan-kernels.stamp").exists()
+    out = _run(
+        f"""
+        import os
+        os.environ["NUMBA_CACHE_DIR"] = {str(tmp_path)!r}
+        import dataclasses
+        import numba
+        from sprayplan.kernels import compiled
+        from sprayplan.kinematics.ik import IKBackend, IKSettings
+        from sprayplan.planning.planner import plan
+        from sprayplan.scenario import load_scenario
+        assert compiled.ready()
+        sc = load_scenario({str(PAPER)!r})
+        st = dataclasses.replace(sc.settings, ik=IKSettings(backend=IKBackend.COMPILED))
+        plan(sc.robot, sc.path, sc.limits, st, sc.seed_q)
+        from sprayplan.kernels import ik_kernel, plan_kernel
+        misses, hits = [], 0
+        for module in (ik_kernel, plan_kernel):
+            for name, f in vars(module).items():
+                if isinstance(f, numba.core.registry.CPUDispatcher):
+                    hits += sum(f.stats.cache_hits.values())
+                    misses += [name] * sum(f.stats.cache_misses.values())
+        print(hits, sorted(set(misses)))
+        """
+    )
+    hits, misses = out.strip().split(" ", 1)
+    assert int(hits) > 10
+    assert misses == "[]"

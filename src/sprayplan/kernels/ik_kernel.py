@@ -19,7 +19,12 @@ replaces, so that both give the same bits (tested in ``tests/test_ik_kernel.py``
 * NumPy's ``R_target @ R.T``, which OpenBLAS computes with fused multiply-adds
   (:func:`product_mode` checks that at load time and the IK falls back to pinocchio if NumPy
   differs);
-* the 6 x 6 LU solve through the same LAPACK ``dgesv`` as ``scipy.linalg.lapack.dgesv``.
+* the hot loop's 6 x 6 LU solve through the same LAPACK ``dgesv`` as
+  ``scipy.linalg.lapack.dgesv``;
+* the rates' solves (``q'(s) = J^-1 x tangent`` at every sample) by the project's own
+  elimination, :func:`sprayplan.kinematics.ik.solve_square`, operation for operation (no
+  LAPACK on either side: the same bits on any machine, and 3x faster than NumPy's loop of
+  LAPACK calls).
 
 Joint kinds are those of :class:`sprayplan.kinematics.robot.SerialChain`.
 """
@@ -297,6 +302,47 @@ def fk_jacobians(rot, trans, kind, axis, frot, ftrans, nj, Q, pos, R_out, jac, b
 
 
 @_jit
+def solve_square(A, b, out):
+    """``out[k]`` with ``A[k] out[k] = b[k]``: A (m, n, n), b and out (m, n).
+
+    Gaussian elimination with partial pivoting (the first of equal pivots), then back
+    substitution summed left to right: the operations of
+    :func:`sprayplan.kinematics.ik.solve_square`, one sample at a time, the same bits.
+    """
+    m, n = b.shape
+    M = np.empty((n, n))
+    y = np.empty(n)
+    for s in range(m):
+        for i in range(n):
+            y[i] = b[s, i]
+            for j in range(n):
+                M[i, j] = A[s, i, j]
+        for c in range(n):
+            p = c
+            best = abs(M[c, c])
+            for i in range(c + 1, n):
+                if abs(M[i, c]) > best:
+                    best = abs(M[i, c])
+                    p = i
+            if p != c:
+                for j in range(n):
+                    M[c, j], M[p, j] = M[p, j], M[c, j]
+                y[c], y[p] = y[p], y[c]
+            for i in range(c + 1, n):
+                f = M[i, c] / M[c, c]
+                for j in range(c + 1, n):
+                    M[i, j] = M[i, j] - f * M[c, j]
+                y[i] = y[i] - f * y[c]
+        for i in range(n - 1, -1, -1):
+            acc = y[i]
+            for j in range(i + 1, n):
+                acc = acc - M[i, j] * y[j]
+            y[i] = acc / M[i, i]
+        for i in range(n):
+            out[s, i] = y[i]
+
+
+@_jit
 def orthonormal(E, tol):
     """Whether every E[k] (m, 3, 3) has ``|E E^T - I| <= tol`` entrywise and ``det E > 0``."""
     for k in range(E.shape[0]):
@@ -544,6 +590,13 @@ class Kernel:
         bound = np.empty(m)
         fk_jacobians(*self.args, Q, pos, R, jac, bound)
         return pos, R, jac, bound
+
+    @staticmethod
+    def solve_square(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The solutions x (m, n) of ``A[k] x[k] = b[k]``, A (m, n, n): :func:`solve_square`."""
+        out = np.empty(np.shape(b))
+        solve_square(_arg(A), _arg(b), out)
+        return out
 
     @staticmethod
     def orthonormal(E: np.ndarray, tol: float = 1e-13) -> bool:

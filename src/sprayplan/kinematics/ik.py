@@ -257,6 +257,39 @@ def _min_sigma(jac: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(np.linalg.eigvalsh(jac @ jac.transpose(0, 2, 1))[:, 0], 0.0))
 
 
+def solve_square(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The solutions x (m, n) of ``A[k] x[k] = b[k]``: regular systems A (m, n, n), b (m, n).
+
+    Gaussian elimination with partial pivoting (the first of equal pivots) and back
+    substitution summed left to right, vectorised over the stack: no LAPACK, so that the
+    compiled kernel (``ik_kernel.solve_square``) repeats it bit for bit on any machine. The
+    kernel takes a third of ``np.linalg.solve``'s time for 6 x 6 systems; this NumPy form
+    about 1.8x its time (0.7 us more per sample, against pinocchio's 40 us of IK).
+    """
+    M = np.array(A, dtype=float)
+    y = np.array(b, dtype=float)
+    m, n = y.shape
+    rows = np.arange(m)
+    for c in range(n):
+        p = c + np.argmax(np.abs(M[:, c:, c]), axis=1)
+        swap = p != c
+        if swap.any():
+            r, pr = rows[swap], p[swap]
+            top, top_y = M[r, c].copy(), y[r, c].copy()
+            M[r, c], y[r, c] = M[r, pr], y[r, pr]
+            M[r, pr], y[r, pr] = top, top_y
+        for i in range(c + 1, n):
+            f = M[:, i, c] / M[:, c, c]
+            M[:, i, c + 1 :] = M[:, i, c + 1 :] - f[:, None] * M[:, c, c + 1 :]
+            y[:, i] = y[:, i] - f * y[:, c]
+    for i in range(n - 1, -1, -1):
+        acc = y[:, i].copy()
+        for j in range(i + 1, n):
+            acc = acc - M[:, i, j] * y[:, j]
+        y[:, i] = acc / M[:, i, i]
+    return y
+
+
 def _clearly_regular(jac: np.ndarray, lower: np.ndarray | None = None) -> bool:
     """Whether :func:`_min_sigma` of every Jacobian (m, 6, 6) is surely above 1e-12.
 
@@ -690,7 +723,7 @@ def solve_path(
         dq_ds = solver.rates(Q, jac, tangent)
         return JointPath(samples, Q, dq_ds, iterations, residual, jac, solver.reference.copy())
     if _clearly_regular(jac, lower) or _min_sigma(jac).min() > 1e-12:
-        dq_ds = np.linalg.solve(jac, tangent[..., None])[..., 0]
+        dq_ds = solve_square(jac, tangent) if kernel is None else kernel.solve_square(jac, tangent)
     else:
         dq_ds = np.einsum("mij,mj->mi", np.linalg.pinv(jac), tangent)
     return JointPath(samples, Q, dq_ds, iterations, residual, jac)
