@@ -126,6 +126,8 @@ def test_panel_job_brush_and_spray(panel: Job):
     bb = 0.25 / 6
     area = a * bb * beta_fn(0.5, 3.0) * beta_fn(0.5, 2.0)
     assert sp.build_rate_um_s == pytest.approx(30 * 0.8 * p / area, rel=1e-12)
+    # a spec paints past the outline: the strokes run on as far as their fans reach
+    assert panel.gun.extend > 0 and panel.raster.reach
 
 
 def test_panel_job_raster_gun_approach_limits(panel: Job):
@@ -167,6 +169,7 @@ def test_defaults_of_the_optional_blocks(tmp_path):
     job = load_job(write(tmp_path, MINIMAL))
     assert job.raster.direction is Direction.AUTO  # chosen by planning: horizontal on a panel
     assert job.raster.overspray == 0.10
+    assert not job.raster.reach  # no spec: the run-on is the overspray
     assert (job.gun.on_delay, job.gun.off_delay) == (0.0, 0.0)
     assert job.approach.clearance == 0.15
     assert job.film == FilmGrid()

@@ -441,3 +441,110 @@ def test_outline_slant_is_the_tangent_of_the_outlines_angle_to_the_across_direct
     edge = [0, np.sin(angle), np.cos(angle)]
     assert _outline_slant(outline(edge), p, -along, across) == pytest.approx(np.tan(angle))
     assert _outline_slant(outline([0, 1, 0]), p, along, across) == _MAX_SLANT  # along it
+
+
+def _circle_outline(radius: float, n: int = 720):
+    """Across and along coordinates of a polygonal circle's edges (a round outline)."""
+    phi = np.linspace(0.0, 2 * np.pi, n + 1)
+    c, d = radius * np.cos(phi), radius * np.sin(phi)
+    return (c[:-1], c[1:]), (d[:-1], d[1:])
+
+
+def test_band_reach_on_a_round_outline_is_where_the_fan_edge_leaves_the_part():
+    from sprayplan.painting.strokes import _band_reach
+
+    r, half = 0.35, 0.125
+    oc, od = _circle_outline(r)
+    no_limit = (-np.inf, np.inf)
+    for centre in (0.0, 0.05, 0.155, 0.259, 0.34):
+        end = np.sqrt(r**2 - centre**2)  # where the centre line leaves the circle
+        # the band's edge nearest the middle leaves it last: at sqrt(r^2 - (|c| - a)^2)
+        inner = max(abs(centre) - half, 0.0)
+        want = np.sqrt(r**2 - inner**2) - end
+        before, after = _band_reach(oc, od, centre, half, (-end, end), no_limit)
+        assert before == pytest.approx(want, abs=2e-3)
+        assert after == pytest.approx(want, abs=2e-3)
+        # the slant rule (half a pitch times the outline's tangent) is short of it between
+        # the middle and the rim: the fan reaches further than half a pitch across
+        slant = centre / end
+        if 0.1 < centre < 0.3:
+            assert after > 1.2 * (0.5 * 0.104 * slant)
+    # the reach stops at the limit (halfway to the next piece on the plane)
+    _, after = _band_reach(oc, od, 0.259, half, (-0.235, 0.235), (-np.inf, 0.26))
+    assert after == pytest.approx(0.025, abs=1e-3)
+
+
+def test_band_reach_is_zero_on_a_square_outline_and_stops_at_a_gap():
+    from sprayplan.painting.strokes import _band_reach
+
+    def rectangle(c0, c1, d0, d1):
+        c = np.array([c0, c1, c1, c0])
+        d = np.array([d0, d0, d1, d1])
+        return (c, np.roll(c, -1)), (d, np.roll(d, -1))
+
+    oc, od = rectangle(-0.5, 0.5, -0.3, 0.3)
+    for centre in (-0.45, 0.0, 0.3):
+        assert _band_reach(oc, od, centre, 0.125, (-0.3, 0.3), (-np.inf, np.inf)) == (0.0, 0.0)
+    # a second part beyond a 0.1 m gap along d, within the band: not this piece's to paint
+    (a1, b1), (c1, e1) = oc, od
+    (a2, b2), (c2, e2) = rectangle(0.1, 0.5, 0.4, 0.8)
+    two_c = (np.concatenate([a1, a2]), np.concatenate([b1, b2]))
+    two_d = (np.concatenate([c1, c2]), np.concatenate([e1, e2]))
+    assert _band_reach(two_c, two_d, 0.0, 0.125, (-0.3, 0.3), (-np.inf, np.inf)) == (0.0, 0.0)
+
+
+def test_dome_strokes_reach_as_far_as_their_fan_meets_the_part(brush):
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+    import gen_parts as gp
+
+    from sprayplan.painting.program import GunTiming, paint_past
+    from sprayplan.painting.raster import join_strokes
+
+    part = MeshPart(gp.dome())  # a sphere cap, its outline a circle of radius 0.35 m
+    fan = Brush(fan_width=0.25, standoff=0.2, overlap=0.58)
+    plain = mesh_strokes(part, fan, Raster("vertical", overspray=0.1, edge_offset=0.0125))
+    longer = mesh_strokes(
+        part, fan, Raster("vertical", overspray=0.1, edge_offset=0.0125, reach=True)
+    )
+    assert len(plain) == len(longer) >= 6
+    n = len(plain)
+    for a, b in zip(plain, longer, strict=True):
+        assert a.reach == pytest.approx(b.reach, abs=1e-6)  # the geometry's, either way
+        # without the flag the run-on is the overspray; with it, the overspray and the reach
+        assert a.paint_start == pytest.approx(0.1, abs=3e-3)
+        # (the chord of a run-on that keeps curving a little: within 3 %)
+        assert b.paint_start == pytest.approx(0.1 + b.reach[0], rel=0.03, abs=3e-3)
+        assert b.length - b.paint_end == pytest.approx(0.1 + b.reach[1], rel=0.03, abs=3e-3)
+        assert b.paint_end - b.paint_start == pytest.approx(a.paint_end - a.paint_start, abs=1e-3)
+    reach = np.array([s.reach for s in longer]).max(axis=1)
+    # round outline: the outer strokes (their centre lines at the rim) reach furthest, the
+    # middle ones (the outline nearly square to them) least; symmetric about the middle
+    assert reach[0] > 0.15 and reach[-1] > 0.15
+    assert reach[n // 2] < 0.01 and reach[n // 2 - 1] < 0.01
+    assert np.all(np.diff(reach[: n // 2]) <= 1e-3)
+    np.testing.assert_allclose(reach, reach[::-1], atol=0.02)
+    # the gun paints past each end by the extension and the reach, within the run-on
+    path = join_strokes(longer, fan)
+    past = paint_past(GunTiming(extend=0.026), path)
+    assert np.all(past <= 0.9 * path.run_on + 1e-12)
+    np.testing.assert_allclose(past, 0.026 + path.reaches, atol=0.01)
+
+
+def test_stroke_reversed_swaps_its_reach():
+    from sprayplan.painting.strokes import Stroke
+
+    pts = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    s = Stroke(pts, Rotation.identity(3), 0.2, 0.7, slant=(0.1, 0.3), reach=(0.05, 0.15))
+    r = s.reversed()
+    assert r.reach == (0.15, 0.05) and r.slant == (0.3, 0.1)
+
+
+def test_auto_direction_candidates_keep_the_rasters_settings():
+    from sprayplan.painting.toolpath import candidate_rasters
+
+    part = MeshPart(cylinder_patch())
+    raster = Raster("auto", overspray=0.07, edge_offset=0.01, reach=True)
+    for r in candidate_rasters(part, raster):
+        assert (r.overspray, r.edge_offset, r.reach) == (0.07, 0.01, True)

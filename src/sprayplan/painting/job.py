@@ -426,6 +426,17 @@ def load_job(path: str | os.PathLike[str]) -> Job:
         # paint past the outline along the strokes, as far as the outline's film needs
         extend = min(edge_extension(spray, spec.tolerance), raster.overspray)
         gun = dataclasses.replace(gun, extend=extend)
+        # and as far again as each stroke's fan still meets the part: its run-on that much
+        # longer (a round or slanted outline)
+        raster = dataclasses.replace(raster, reach=True)
+        if surfaces is not None:
+            surfaces = dataclasses.replace(
+                surfaces,
+                rasters=tuple(
+                    None if r is None else dataclasses.replace(r, reach=True)
+                    for r in surfaces.rasters
+                ),
+            )
     elif gun.extend > raster.overspray:
         raise rd.fail(
             ["gun", "extend"],

@@ -241,9 +241,12 @@ class PaintResult:
                 "stroke (so that the outline gets its film)"
             )
             raster = None if self.tool_path is None else self.tool_path.path
-            if raster is not None and raster.slants.max() > 0:
+            if raster is not None and max(raster.slants.max(), raster.reaches.max()) > 0:
                 most = float(paint_past(job.gun, raster).max())
-                line += f", up to {most * 1000:.1f} mm where it is slanted"
+                line += (
+                    f", up to {most * 1000:.1f} mm where the outline is slanted or round "
+                    "(as far as the fan still meets the part)"
+                )
             lines.append(line)
         flow = "given" if job.flow_given else "set on the gun's flow controller"
         lines.append(

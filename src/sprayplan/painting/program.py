@@ -605,11 +605,15 @@ def _ruckig_move(
 def paint_past(gun: GunTiming, raster: RasterPath) -> np.ndarray:
     """How far past the outline paint leaves the gun, (n_strokes, 2) [m], start and end.
 
-    ``gun.extend``, more where the outline is slanted (half a pitch times the slant's
-    tangent: the neighbouring stroke's end lies that much further out), within 0.9 of the
-    stroke's run-on (never into the turn).
+    ``gun.extend`` past where the stroke's fan band leaves the part: past the outline by
+    ``gun.extend`` plus the stroke's reach (:attr:`~.raster.RasterPath.reaches`: 0 where the
+    outline is square to the stroke; where it is slanted or round, the fan's edge still
+    paints the part after its centre line has left it, and every point the fan passes gets
+    the film of the whole raster only if each stroke paints past it; at least half a pitch
+    times the outline's slant, the neighbouring stroke's end), within 0.9 of the stroke's
+    run-on (never into the turn).
     """
-    past = gun.extend + 0.5 * raster.brush.pitch * raster.slants
+    past = gun.extend + np.maximum(raster.reaches, 0.5 * raster.brush.pitch * raster.slants)
     return np.minimum(past, 0.9 * raster.run_on)
 
 

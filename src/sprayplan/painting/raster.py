@@ -44,6 +44,9 @@ class RasterPath:
             start and end (:attr:`~.strokes.Stroke.slant`); zeros if not given.
         run_on: (n_strokes, 2) the run-in before each paint span and the run-out after it
             [m] (how far the gun may paint past the outline); zeros if not given.
+        reaches: (n_strokes, 2) how far before each paint span and after it the stroke's fan
+            band still meets the part (:attr:`~.strokes.Stroke.reach`) [m]; zeros if not
+            given.
     """
 
     positions: np.ndarray
@@ -54,6 +57,7 @@ class RasterPath:
     brush: Brush
     slants: np.ndarray | None = None
     run_on: np.ndarray | None = None
+    reaches: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "positions", _frozen(self.positions))
@@ -63,7 +67,7 @@ class RasterPath:
         object.__setattr__(self, "paint_spans", _frozen(self.paint_spans))
         object.__setattr__(self, "arc_length", _frozen(self.arc_length))
         n_strokes = len(self.paint_spans)
-        for name in ("slants", "run_on"):
+        for name in ("slants", "run_on", "reaches"):
             value = getattr(self, name)
             object.__setattr__(
                 self, name, _frozen(np.zeros((n_strokes, 2)) if value is None else value)
@@ -208,13 +212,14 @@ def join_strokes(
     if np.any(chords <= 1e-12):
         raise PathError("the joined path has two equal consecutive points")
     arc = np.concatenate([[0.0], np.cumsum(chords)])
-    spans, run_on = [], []
+    spans, run_on, reaches = [], [], []
     for stroke, (first, last) in zip(strokes, bounds, strict=True):
         scale = (arc[last] - arc[first]) / stroke.length  # 1 but for rounding on curves
         spans.append(
             [arc[first] + stroke.paint_start * scale, arc[first] + stroke.paint_end * scale]
         )
         run_on.append([stroke.paint_start * scale, (stroke.length - stroke.paint_end) * scale])
+        reaches.append([stroke.reach[0] * scale, stroke.reach[1] * scale])
     return RasterPath(
         positions=all_positions,
         rotations=Rotation.concatenate(rotations),
@@ -224,6 +229,7 @@ def join_strokes(
         brush=brush,
         slants=np.array([s.slant for s in strokes], dtype=float),
         run_on=np.array(run_on),
+        reaches=np.array(reaches),
     )
 
 

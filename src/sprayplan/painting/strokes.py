@@ -144,11 +144,16 @@ class Raster:
         edge_offset: where the outermost strokes' centre lines lie, beyond the part's edges
             across the strokes [m] (negative: inside); ``None``: the fans cover the part,
             centred, ``pitch`` apart (see :func:`stroke_offsets`).
+        reach: a mesh's strokes run on further, beyond ``overspray``, by as much as their fan
+            band still meets the part past the outline (:attr:`Stroke.reach`; 0 where the
+            outline is square to the stroke): a film spec sets it, its gun painting that far
+            past the outline (:func:`~sprayplan.painting.program.paint_past`).
     """
 
     direction: Direction | str | tuple[float, float, float] = Direction.HORIZONTAL
     overspray: float = 0.10
     edge_offset: float | None = None
+    reach: bool = False
 
     def __post_init__(self) -> None:
         d = self.direction
@@ -182,6 +187,7 @@ class Raster:
             object.__setattr__(
                 self, "edge_offset", _number("raster.edge_offset", self.edge_offset, "m")
             )
+        object.__setattr__(self, "reach", bool(self.reach))
 
     def axes(
         self, normal: np.ndarray, up: np.ndarray, right: np.ndarray
@@ -229,7 +235,12 @@ class Stroke:
         paint_end: arc length where it leaves the part [m]; the gun is on in between.
         slant: ``(start, end)``: how slanted the part's outline is where the stroke crosses it,
             ``|tan|`` of its angle to the across direction (0: square to the stroke, as on a
-            panel); a film spec paints that much further past a slanted outline.
+            panel).
+        reach: ``(start, end)``: how far past ``paint_start`` (before it) and past
+            ``paint_end`` along the stroke its fan band still meets the part [m]: 0 where the
+            outline is square to the stroke, more where the outline is slanted or round (the
+            fan's edge leaves the part after its centre line does); a film spec paints that much
+            further past the outline (:func:`~sprayplan.painting.program.paint_past`).
         length: arc length of the stroke, the chord length of ``points`` [m] (computed).
     """
 
@@ -238,6 +249,7 @@ class Stroke:
     paint_start: float
     paint_end: float
     slant: tuple[float, float] = (0.0, 0.0)
+    reach: tuple[float, float] = (0.0, 0.0)
     length: float = field(init=False)
 
     def __post_init__(self) -> None:
@@ -275,6 +287,7 @@ class Stroke:
             paint_start=self.length - self.paint_end,
             paint_end=self.length - self.paint_start,
             slant=(self.slant[1], self.slant[0]),
+            reach=(self.reach[1], self.reach[0]),
         )
 
 
@@ -470,7 +483,9 @@ def _run_on(line: np.ndarray, ext: np.ndarray, spacing: float) -> np.ndarray:
     return line[-1] + ext[:, None] * t + bend[:, None] * k
 
 
-def _extend_rotations(rotations: Rotation, ext: np.ndarray, spacing: float) -> Rotation:
+def _extend_rotations(
+    rotations: Rotation, ext: np.ndarray, spacing: float, ext_after: np.ndarray | None = None
+) -> Rotation:
     """The stroke's orientations with run-ons at both ends whose turn rate fades to zero.
 
     Holding the orientation on the run-on would stop the gun's turning at the part's edge at
@@ -479,15 +494,26 @@ def _extend_rotations(rotations: Rotation, ext: np.ndarray, spacing: float) -> R
     over the run-on of length ``L`` along a smoothstep, ``w (1 - 3 x^2 + 2 x^3)`` with
     ``x = e / L``, so that the turn rate and its derivative are continuous at the edge (the
     joints' jerk stays bounded there): the angle at distance ``e`` is ``w L (x - x^3 + x^4/2)``.
+    ``ext`` are the run-on's distances before the start, ``ext_after`` those after the end
+    (``ext`` too if ``None``); an empty one is no run-on.
     """
-    length = float(ext[-1])
-    x = ext / length
-    angle = length * (x - x**3 + 0.5 * x**4)  # (n_ext,) [m] times the end rate [rad/m]
+
+    def angle(e: np.ndarray) -> np.ndarray:  # (n_ext,) [m] times the end rate [rad/m]
+        if not len(e):
+            return e
+        length = float(e[-1])
+        x = e / length
+        return length * (x - x**3 + 0.5 * x**4)
+
+    ext_after = ext if ext_after is None else ext_after
     w0 = (rotations[0].inv() * rotations[1]).as_rotvec() / spacing
     w1 = (rotations[-2].inv() * rotations[-1]).as_rotvec() / spacing
-    before = rotations[0] * Rotation.from_rotvec(-angle[::-1, None] * w0)
-    after = rotations[-1] * Rotation.from_rotvec(angle[:, None] * w1)
-    return Rotation.concatenate([before, rotations, after])
+    parts = [rotations]
+    if len(ext):
+        parts.insert(0, rotations[0] * Rotation.from_rotvec(-angle(ext)[::-1, None] * w0))
+    if len(ext_after):
+        parts.append(rotations[-1] * Rotation.from_rotvec(angle(ext_after)[:, None] * w1))
+    return Rotation.concatenate(parts) if len(parts) > 1 else rotations
 
 
 #: The largest outline slant kept (|tan| of the angle): an outline nearly along the stroke.
@@ -513,6 +539,70 @@ def _outline_slant(outline, point: np.ndarray, along: np.ndarray, across: np.nda
     edge = ab[k] / np.linalg.norm(ab[k])
     along = along / max(np.linalg.norm(along), 1e-300)
     return float(min(abs(edge @ along) / max(abs(edge @ across), 1e-9), _MAX_SLANT))
+
+
+def _band_reach(
+    outline_c: tuple[np.ndarray, np.ndarray],
+    outline_d: tuple[np.ndarray, np.ndarray],
+    centre: float,
+    half: float,
+    ends: tuple[float, float],
+    limits: tuple[float, float],
+) -> tuple[float, float]:
+    """How far beyond a piece's ends along ``d`` the band ``|c - centre| <= half`` meets the part.
+
+    The part within the band reaches furthest along ``d`` on its outline (within the band,
+    or where the band's edge lines leave the part, which is on the outline too), so the
+    outline's edges are clipped to the band and their spans along ``d`` merged outward from
+    each end of the piece while they touch (a separate lobe of the part, beyond a gap, is
+    not the piece's to paint), and at most to ``limits`` (halfway to the next piece on the
+    same plane: its own run-in paints the rest).
+
+    Args:
+        outline_c: the outline edges' end points' coordinates across the strokes [m].
+        outline_d: the same along ``d`` [m].
+        centre: the stroke's centre line across [m].
+        half: the band's half-width [m] (half the fan width).
+        ends: the piece's ``(first, last)`` coordinates along ``d`` [m], first < last.
+        limits: ``(low, high)`` along ``d`` that the reach stops at [m].
+
+    Returns:
+        ``(before, after)``: reach before the first end and after the last, along ``d``
+        [m], >= 0.
+    """
+    (ca, cb), (da, db) = outline_c, outline_d
+    if not len(ca):
+        return 0.0, 0.0
+    dc = cb - ca
+    flat = np.abs(dc) < 1e-12
+    step = np.where(flat, 1.0, dc)
+    t1 = (centre - half - ca) / step
+    t2 = (centre + half - ca) / step
+    inside = np.abs(ca - centre) <= half
+    t_lo = np.where(flat, np.where(inside, 0.0, 1.0), np.clip(np.minimum(t1, t2), 0.0, 1.0))
+    t_hi = np.where(flat, np.where(inside, 1.0, 0.0), np.clip(np.maximum(t1, t2), 0.0, 1.0))
+    keep = t_lo <= t_hi
+    if not keep.any():
+        return 0.0, 0.0
+    p = da[keep] + t_lo[keep] * (db[keep] - da[keep])
+    q = da[keep] + t_hi[keep] * (db[keep] - da[keep])
+    lo, hi = np.minimum(p, q), np.maximum(p, q)
+    tol = 1e-4  # m: edges sharing an end point touch; the piece's end lies on an edge
+
+    def walk(start: float, lo: np.ndarray, hi: np.ndarray, limit: float) -> float:
+        far = start
+        for k in np.argsort(lo, kind="stable"):
+            if hi[k] <= far:
+                continue
+            if lo[k] > far + tol:
+                break
+            far = hi[k]
+        return max(min(far, limit) - start, 0.0)
+
+    first, last = ends
+    after = walk(last, lo, hi, limits[1])
+    before = walk(-first, -hi, -lo, -limits[0])
+    return before, after
 
 
 def mesh_strokes(
@@ -558,6 +648,8 @@ def mesh_strokes(
     outline = _outline_edges(fm)  # where the strokes cross it, how slanted it is
     center, normal = part.center, part.normal
     d, across = raster.axes(normal, part.up, part.right)
+    outline_c = tuple((end - center) @ across for end in outline)
+    outline_d = tuple((end - center) @ d for end in outline)
     proj = (fm.vertices - center) @ across
     lo, hi = float(proj.min()), float(proj.max())
     if raster.edge_offset is None:  # pitch apart along the surface, not along ``across``
@@ -576,22 +668,55 @@ def mesh_strokes(
     beyond = heights - cuts
     lines, to_3d, face_index = mesh_multiplane(fm, center, across, cuts)
     o = raster.overspray
-    n_ext = int(np.ceil(o / spacing - _COUNT_TOL)) if o > 0.0 else 0
-    ext = np.linspace(0.0, o, n_ext + 1)[1:]  # run-on distances beyond an end
+
+    def run_on_distances(length: float) -> np.ndarray:  # beyond an end, every ``spacing``
+        n = int(np.ceil(length / spacing - _COUNT_TOL)) if length > 0.0 else 0
+        return np.linspace(0.0, length, n + 1)[1:]
+
     strokes: list[Stroke] = []
     plane_number = 0
-    for seg2d, transform, faces, out in zip(lines, to_3d, face_index, beyond, strict=True):
+    for seg2d, transform, faces, out, height in zip(
+        lines, to_3d, face_index, beyond, heights, strict=True
+    ):
         if not len(seg2d):
             continue
         flat = np.column_stack([seg2d.reshape(-1, 2), np.zeros(2 * len(seg2d))])
         segments = transform_points(flat, transform).reshape(-1, 2, 3)
-        pieces = []
+        chains = []
         for pts, fcs in _chains(segments, np.asarray(faces)):
             if (pts[-1] - pts[0]) @ d < 0.0:
                 pts, fcs = pts[::-1], fcs[::-1]
+            chains.append((pts, fcs))
+        # the pieces' spans along d on this plane: a piece's reach stops halfway to the next
+        # (a corner's touch, no stroke, does not count)
+        spans_d = [
+            ((pts[0] - center) @ d, (pts[-1] - center) @ d)
+            for pts, _ in chains
+            if np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() >= _MIN_PIECE
+        ]
+        pieces = []
+        for pts, fcs in chains:
             cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
             if cum[-1] < _MIN_PIECE:
                 continue  # a corner's touch; a piece shorter than the fan is still painted
+            first, last = (pts[0] - center) @ d, (pts[-1] - center) @ d
+            below = [b for _, b in spans_d if b <= first + 1e-9 and b < last]
+            above = [a for a, _ in spans_d if a >= last - 1e-9 and a > first]
+            limit_lo = 0.5 * (first + max(below)) if below else -np.inf
+            limit_hi = 0.5 * (last + min(above)) if above else np.inf
+            reach_d = _band_reach(
+                outline_c, outline_d, float(height), radius, (first, last), (limit_lo, limit_hi)
+            )
+            # along d on the surface, to arc length along the stroke's end tangents
+            tangents = (pts[1] - pts[0], pts[-1] - pts[-2])
+            reach = tuple(
+                r / max(abs(t @ d) / max(np.linalg.norm(t), 1e-300), 0.5)
+                for r, t in zip(reach_d, tangents, strict=True)
+            )
+            reach = tuple(r if r > spacing else 0.0 for r in reach)  # square, within a point
+            extra = reach if raster.reach else (0.0, 0.0)
+            ext_lo = run_on_distances(o + extra[0])  # run-on distances before the start
+            ext_hi = run_on_distances(o + extra[1])  # and after the end
             s = np.linspace(0.0, cum[-1], max(3, int(np.ceil(cum[-1] / spacing)) + 1))
             seg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(pts) - 2)
             frac = (s - cum[seg]) / np.maximum(cum[seg + 1] - cum[seg], 1e-300)
@@ -620,17 +745,18 @@ def mesh_strokes(
             z = -normals
             frames = np.stack([x, np.cross(z, x), z], axis=2)  # columns x, y, z
             rotations = Rotation.from_matrix(frames)
-            points = np.concatenate(
-                [_run_on(tcp[::-1], ext, spacing)[::-1], tcp, _run_on(tcp, ext, spacing)]
-            )
+            before = _run_on(tcp[::-1], ext_lo, spacing)[::-1] if len(ext_lo) else tcp[:0]
+            after = _run_on(tcp, ext_hi, spacing) if len(ext_hi) else tcp[:0]
+            points = np.concatenate([before, tcp, after])
             # what is left of the facets reaches the joints as jerk: smooth the TCP line (it
             # moves by about sigma^2 / 2R off the offset surface, 0.1 mm at R = 0.6 m)
             points = _smooth(points, _POSITION_SMOOTHING / spacing)
-            rot = _extend_rotations(rotations, ext, spacing) if n_ext else rotations
+            rot = _extend_rotations(rotations, ext_lo, spacing, ext_hi)
             chord = np.concatenate(
                 [[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
             )
-            paint = chord[[n_ext, n_ext + len(tcp) - 1]]  # the part's edges, after smoothing
+            n_lo = len(ext_lo)
+            paint = chord[[n_lo, n_lo + len(tcp) - 1]]  # the part's edges, after smoothing
             slant = (
                 _outline_slant(outline, pts[0], pts[1] - pts[0], across),
                 _outline_slant(outline, pts[-1], pts[-1] - pts[-2], across),
@@ -641,6 +767,7 @@ def mesh_strokes(
                 paint_start=float(paint[0]),
                 paint_end=float(paint[1]),
                 slant=slant,
+                reach=(float(reach[0]), float(reach[1])),
             )
             pieces.append(((pts[0] @ d), stroke))
         if not pieces:

@@ -17,6 +17,7 @@ Two stages between the strokes and the film, chained in :func:`.paint.paint`:
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -215,8 +216,8 @@ def candidate_rasters(part: Panel | MeshPart, raster: Raster) -> list[Raster]:
     """
     named = [Direction.HORIZONTAL, Direction.VERTICAL]
     if isinstance(part, Panel):
-        return [Raster(Direction.HORIZONTAL, raster.overspray, raster.edge_offset)]
-    out = [Raster(d, raster.overspray, raster.edge_offset) for d in named]
+        return [dataclasses.replace(raster, direction=Direction.HORIZONTAL)]
+    out = [dataclasses.replace(raster, direction=d) for d in named]
     rel = part.facing_mesh.vertices - part.center
     uv = np.column_stack([rel @ part.right, rel @ part.up])
     _, vecs = np.linalg.eigh(np.cov(uv.T))
@@ -224,7 +225,7 @@ def candidate_rasters(part: Panel | MeshPart, raster: Raster) -> list[Raster]:
         axis = a * part.right + b * part.up
         tilt = np.degrees(np.arctan2(abs(b), abs(a)))  # from horizontal
         if min(tilt, 90.0 - tilt) > _SAME_DIRECTION_DEG:
-            out.append(Raster(tuple(axis), raster.overspray, raster.edge_offset))
+            out.append(dataclasses.replace(raster, direction=tuple(axis)))
     return out
 
 
