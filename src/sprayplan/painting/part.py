@@ -40,6 +40,7 @@ __all__ = [
     "door_mesh",
     "panel_mesh",
     "union_part",
+    "mesh_boundary_distance",
     "MESH_SUFFIXES",
 ]
 
@@ -520,7 +521,7 @@ class MeshPart:
         uv = np.column_stack([mu.ravel()[mask], mv.ravel()[mask]])
 
         if margin > 0.0:
-            keep = _boundary_distance(fm, points, spacing) >= margin
+            keep = mesh_boundary_distance(fm, points, spacing) >= margin
             if not keep.any():
                 raise ScenarioError("film.margin", margin, f"leaves nothing of {self.source}")
             flat = np.flatnonzero(mask)
@@ -551,7 +552,9 @@ def _unrolled(grid: np.ndarray, step: float, axis: int) -> np.ndarray:
     return out if axis == 1 else out.T
 
 
-def _boundary_distance(mesh: trimesh.Trimesh, points: np.ndarray, spacing: float) -> np.ndarray:
+def mesh_boundary_distance(
+    mesh: trimesh.Trimesh, points: np.ndarray, spacing: float
+) -> np.ndarray:
     """Distance [m] of each point to the open boundary of ``mesh``, within ``spacing / 8``.
 
     ``inf`` everywhere if the mesh has no open boundary.

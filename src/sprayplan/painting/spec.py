@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ScenarioError
-from .part import MeshPart, Panel, SurfaceGrid
+from .part import MeshPart, Panel, SurfaceGrid, mesh_boundary_distance
 
 __all__ = [
     "Spec",
@@ -409,10 +409,7 @@ def boundary_distance(part: Panel | MeshPart, grid: SurfaceGrid, spacing: float)
         u, v = grid.uv[:, 0], grid.uv[:, 1]
         return np.minimum(0.5 * part.width - np.abs(u), 0.5 * part.height - np.abs(v))
     if isinstance(part, MeshPart):
-        # private to part.py for now: it should become public there, or a SurfaceGrid field
-        from .part import _boundary_distance
-
-        return _boundary_distance(part.facing_mesh, grid.points, spacing)
+        return mesh_boundary_distance(part.facing_mesh, grid.points, spacing)
     raise TypeError(f"part must be a Panel or a MeshPart, got {type(part).__name__}")
 
 
