@@ -9,19 +9,18 @@ Then the door job (``jobs/door.yaml``) for its planning time.
 
     python bench/parts.py [--only dome dish ...] [--json bench/parts.json]
 
-Measured (2 shared cores; ``bench/parts.json``), before -> after the fan axis taken from
-``across`` in the tangent plane with the normals smoothed along the stroke, and patches
-painted with rasters of their own (issue 17):
+Measured (2 shared cores; ``bench/parts.json``), issue 17: before -> after the gun's turn
+rate carried through the turns, the approach and retract blends taking the run-ons' poses
+over, and the gun switched on and off where its axis meets the part:
 
-    part                 exit  at speed %     standoff p95 mm  angle p95 deg  cover %
-    cylinder_vertical    0     96.1 -> 96.1   0.69             0.68           100.0
-    cylinder_horizontal  2     (out of reach in the lower turns; vertical 1.7 % over a limit)
-    dome                 0     22.4 -> 92.6   0.46             0.65 -> 0.72   99.5 -> 100.0
-    dish                 0      0.0 -> 98.0   0.24             0.56           99.9 (0.7 % rays off)
-    saddle               0     99.1 -> 99.3   0.48             0.57           100.0
-    hood                 0     95.0 -> 95.1   0.46             0.53           99.8
-    l_outside            3 -> 0     -> 100    0.00             0.00           92.9 -> 100.0
-    l_inside             0    100.0 -> 100    0.00            60.0 -> 0.00    100.0
+    part                 exit    at speed %     standoff p95 mm  angle p95 deg  cover %
+    cylinder_vertical    0       96.1 -> 99.7   0.69             0.68           100.0
+    cylinder_horizontal  2 -> 0     - -> 98.7   0.69             0.69           100.0
+    dome                 0       92.6 -> 98.5   0.46             0.72 -> 0.71   100.0
+    dish                 0       98.0 -> 99.7   0.24             0.56            99.9, off 0.4 -> 0
+    saddle               0       99.3 -> 99.9   0.48             0.57           100.0
+    hood                 0       95.1 -> 99.5   0.46             0.53 -> 0.54    99.8
+    l_outside, l_inside  0      100.0 -> 100.0  0.00             0.00           100.0
 """
 
 from __future__ import annotations

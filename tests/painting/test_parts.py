@@ -9,8 +9,8 @@ nothing written, within 10 s.
 The default suite runs the panel with a hole, the ragged panel and the closed box (the
 flat cases), the bad meshes and a job listing two surfaces (about 40 s in all); every part
 runs with ``SPRAYPLAN_PARTS=all``.
-The curved parts and the corners do not all meet the acceptance figures yet (see
-``bench/parts.py`` for where each stands): those are marked ``xfail`` with the reason.
+A part that does not meet the acceptance figures yet (see ``bench/parts.py`` for where
+each stands) goes into ``NOT_YET``, marked ``xfail`` with the reason; none is there now.
 """
 
 from __future__ import annotations
@@ -38,11 +38,7 @@ ALL = os.environ.get("SPRAYPLAN_PARTS") == "all"
 
 SINGLY = ("cylinder_vertical", "cylinder_horizontal", "panel_hole", "panel_ragged", "closed_box")
 DEFAULT = ("panel_hole", "panel_ragged", "closed_box")
-NOT_YET = {  # what bench/parts.py measured last; the acceptance figures are not met there
-    "cylinder_horizontal": "the horizontal raster's lower turns leave reach (a singular wrist "
-    "nearer); vertical misses a limit by 1.7 %",
-    "dish": "0.4 % of the gun-on axes (a stroke's first or last sample) miss the rim by > 1 mm",
-}
+NOT_YET: dict[str, str] = {}  # part -> why bench/parts.py says it misses the acceptance
 
 
 def _part(tmp_path: Path, name: str, job_name: str | None = None) -> Path:

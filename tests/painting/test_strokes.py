@@ -5,16 +5,18 @@ Expected numbers are worked out by hand in the tests (see the comments), not by 
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 from scipy.interpolate import make_interp_spline
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from sprayplan.errors import ScenarioError
 from sprayplan.painting.part import MeshPart, Panel, door_mesh
+from sprayplan.painting.program import Approach, program_path
 from sprayplan.painting.raster import join_strokes
 from sprayplan.painting.strokes import (
     Brush,
@@ -23,6 +25,11 @@ from sprayplan.painting.strokes import (
     mesh_strokes,
     panel_strokes,
 )
+
+sys.path.insert(0, str(Path(__file__).parents[2] / "tools"))
+sys.path.insert(0, str(Path(__file__).parent))
+import gen_parts  # noqa: E402
+import paint_checks  # noqa: E402
 
 DOOR_STL = Path(__file__).parents[2] / "jobs" / "door.stl"
 R_TCP = Rotation.from_euler("xyz", [0, 90, 0], degrees=True)  # the scenario's orientation
@@ -300,6 +307,78 @@ def test_mesh_pieces_shorter_than_the_fan_are_painted(brush):
     # its gun-on span is the tab seen from the TCP, 0.2 m out: 0.09 * 1.7 / 1.5 long
     assert strokes[0].paint_end - strokes[0].paint_start == pytest.approx(0.102, abs=4e-3)
     assert strokes[0].points[-1, 1] < strokes[0].points[0, 1]  # along +d = -y
+
+
+def _pose_at(stroke, x: float) -> tuple[np.ndarray, np.ndarray]:
+    """The stroke's TCP and gun axis at arc length ``x`` (linear and slerp between points)."""
+    s = stroke.s
+    tcp = np.array([np.interp(x, s, stroke.points[:, i]) for i in range(3)])
+    return tcp, Slerp(s, stroke.rotations)([x]).as_matrix()[0][:, 2]
+
+
+@pytest.mark.parametrize("name", ["dish", "dome"])
+def test_mesh_gun_goes_on_and_off_where_its_axis_meets_the_part(name, brush):
+    # the generated sphere caps keep the faces whose centroid is within the rim: a jagged
+    # outline, which the smoothed TCP line and normals aim beside at the section's end
+    mesh = gen_parts.PARTS[name]()
+    part = MeshPart(mesh)
+    for direction in ("horizontal", "vertical"):
+        for stroke in mesh_strokes(part, brush, Raster(direction, overspray=0.1)):
+            for end, outward in ((stroke.paint_start, -1.0), (stroke.paint_end, 1.0)):
+                # just inside the gun-on span the gun axis meets the part, 1 mm out it misses
+                for off, meets in ((-1e-4, True), (1e-3, False)):
+                    tcp, axis = _pose_at(stroke, end + outward * off)
+                    _, face = paint_checks._ray_hits(
+                        part.facing_mesh, tcp[None], axis[None], brush.standoff
+                    )
+                    assert (face[0] >= 0) == meets, (name, direction, end, off)
+            # within a few mm of the section's ends (where the surface point leaves the mesh)
+            span = (stroke.paint_start, stroke.paint_end)
+            assert np.abs(np.subtract(span, stroke.edges)).max() < 0.006
+
+
+def _turn_rates(path) -> tuple[np.ndarray, np.ndarray]:
+    """Body turn rate [rad/m] per step of a raster path and its change per metre [rad/m^2]."""
+    R, s = path.rotations, path.arc_length
+    w = (R[:-1].inv() * R[1:]).as_rotvec() / np.diff(s)[:, None]
+    return w, np.linalg.norm(np.diff(w, axis=0), axis=1) / np.diff(s)[1:]
+
+
+def test_turns_carry_the_gun_s_turn_rate_from_stroke_to_stroke(brush):
+    # horizontal strokes on the vertical cylinder R 1.5: the gun turns at 1 / 1.7 rad per
+    # metre of TCP path along every stroke, one way on one stroke and back on the next
+    overspray = 0.1
+    path = join_strokes(
+        mesh_strokes(MeshPart(cylinder_patch()), brush, Raster("horizontal", overspray)), brush
+    )
+    w, dw = _turn_rates(path)
+    on = path.gun_on(path.arc_length)
+    rate = np.linalg.norm(w[on[:-1] & on[1:]], axis=1)
+    assert rate.mean() == pytest.approx(1 / 1.7, rel=0.02)
+    fade = 1.5 * rate.mean() / overspray  # peak change of a rate faded to 0 within the run-on
+    for k in range(path.n_strokes - 1):
+        end, start = path.paint_spans[k, 1], path.paint_spans[k + 1, 0]
+        # the rate is continuous where the gun leaves the part and where it comes back
+        for edge in (end, start):
+            i = int(np.searchsorted(path.arc_length, edge))
+            assert np.linalg.norm(w[i] - w[i - 2]) < 0.01
+        # and reverses over the whole stretch off the part, not within each run-on
+        off = (path.arc_length[1:-1] > end) & (path.arc_length[1:-1] < start)
+        assert dw[off].max() < 0.6 * fade
+
+
+def test_program_path_enters_and_leaves_the_raster_without_a_turn_of_the_gun(brush):
+    # the blend into the first stroke and out of the last replaces their run-ons' last
+    # 50 mm, where the gun still turns: it takes their poses over, it does not jump to them
+    path = join_strokes(
+        mesh_strokes(MeshPart(cylinder_patch()), brush, Raster("horizontal", 0.1)), brush
+    )
+    prog = program_path(path, Approach())
+    R, u = prog.path.rotations, prog.path.u_waypoints
+    rate = (R[:-1].inv() * R[1:]).magnitude() / np.diff(u)  # rad per metre of chord
+    s = prog.path.s_of_u(u[:-1])
+    painting = prog.gun_on(s)
+    assert rate.max() <= 1.25 * rate[painting].max()
 
 
 def test_mesh_surface_grid_unrolls_the_cylinder():

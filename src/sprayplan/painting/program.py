@@ -41,7 +41,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from ..cell import ClearanceReport, CollisionModel, check_motion, reroute
 from ..errors import AcceptanceError, IKError, LimitViolation, PlanningError, ScenarioError
@@ -488,6 +488,37 @@ def _blend(corner: np.ndarray, inward: np.ndarray, along: np.ndarray, r: float) 
     return (1 - t) ** 2 * p0 + 2 * (1 - t) * t * corner + t**2 * p2
 
 
+def _blend_poses(
+    points: np.ndarray, junction: np.ndarray, cut_s: np.ndarray, cut_r: Rotation
+) -> Rotation:
+    """The poses at ``points[1:]`` of a blend that replaces the raster's stretch ``cut_s``.
+
+    ``points`` (m, 3) run from the end of the gun-axis line along the blend, ``junction``
+    (3,) is the raster point it joins. The raster's poses ``cut_r`` over the stretch, from
+    the stroke's end (``cut_s[0] = 0``, where the turn rate of its run-on has faded to zero)
+    to the junction (``cut_s[-1] = S``), are laid along the blend's length ``A`` (line end to
+    junction) by ``e(a) = a (2 S - A) / A + a^2 (A - S) / A^2``, ``a`` the length from the
+    line's end: ``e(A) = S`` and ``e'(A) = 1``, so the pose and its turn rate per metre are
+    the raster's at the junction, and the rate is zero where the line begins. (Holding the
+    stroke end's pose along the whole blend made the pose jump by the stretch's turn at the
+    junction: 0.5-1 deg on the curved parts, six path steps' worth; on the horizontal
+    cylinder's vertical raster joint 6's ``q''(s)`` spiked to -2300 rad/m^2 at the
+    retract's junction, and 60 refinements left its acceleration 1.7 % over the limit.)
+    Where ``2 S < A`` (``e`` would run backwards) the poses are spread in proportion to the
+    length.
+    """
+    S = float(cut_s[-1] - cut_s[0])
+    if S <= 0.0:
+        return Rotation.concatenate([cut_r[0]] * (len(points) - 1))
+    a = np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))
+    A = float(a[-1] + np.linalg.norm(junction - points[-1]))
+    if 2.0 * S >= A:
+        e = a * (2.0 * S - A) / A + a**2 * (A - S) / A**2
+    else:
+        e = a * S / A
+    return Slerp(cut_s - cut_s[0], cut_r)(np.clip(e, 0.0, S))
+
+
 def program_path(raster: RasterPath, approach: Approach) -> ProgramPath:
     """The Cartesian part of a program: run-up, approach, raster, retract, run-out.
 
@@ -515,35 +546,50 @@ def program_path(raster: RasterPath, approach: Approach) -> ProgramPath:
             "raster.overspray", 0.0, "must be > 0 so that the approach can blend into a stroke"
         )
 
-    def lead(end: np.ndarray, along: np.ndarray, rot: Rotation, r: float) -> tuple:
+    def lead(end, along, r, junction, cut_s, cut_r) -> tuple:
+        """Points and poses from the run-up to the junction with the raster.
+
+        ``cut_s`` (k + 1,) are the raster's arc lengths from ``end`` (0) to ``junction``
+        (the first raster point kept), ``cut_r`` its poses there: the stretch the blend
+        replaces. The gun-axis line keeps the pose at ``end``; along the blend the pose
+        runs through the replaced stretch's (:func:`_blend_poses`), so that it reaches the
+        raster's pose, and its turn rate, at the junction instead of jumping there.
+        """
+        rot = cut_r[0]
         axis = rot.apply([0.0, 0.0, 1.0])  # gun axis, toward the surface
         corner = end
         clear = corner - approach.clearance * axis
         start = clear - approach.run_up * axis
         straight = _line(start, corner - r * axis, _POINT_STEP, include_end=True)
         arc = _blend(corner, axis, along, r)
-        return np.vstack([straight, arc]), float(np.linalg.norm(clear - start))
+        poses = _blend_poses(np.vstack([straight[-1:], arc]), junction, cut_s, cut_r)
+        rotations = Rotation.concatenate([Rotation.concatenate([rot] * len(straight)), poses])
+        return np.vstack([straight, arc]), rotations, float(np.linalg.norm(clear - start))
 
+    arc_s = np.asarray(raster.arc_length)
     # entry: the first stroke's start, entered along its direction
-    k_in = int(np.searchsorted(raster.arc_length, r_in))
+    k_in = int(np.searchsorted(arc_s, r_in))
     along_in = P[k_in] - P[0]
     along_in /= np.linalg.norm(along_in)
-    pts_in, run_up = lead(P[0], along_in, R[0], r_in)
+    pts_in, rot_in, run_up = lead(P[0], along_in, r_in, P[k_in], arc_s[: k_in + 1], R[: k_in + 1])
     parts_p += [pts_in, P[k_in:]]
-    parts_r += [Rotation.concatenate([R[0]] * len(pts_in)), R[k_in:]]
+    parts_r += [rot_in, R[k_in:]]
     parts_k += [np.zeros(len(pts_in), dtype=int), np.asarray(raster.stroke)[k_in:]]
     # exit: the mirror image of an entry into the reversed last stroke
-    k_out = int(np.searchsorted(raster.arc_length, raster.length - r_out, side="right")) - 1
+    k_out = int(np.searchsorted(arc_s, raster.length - r_out, side="right")) - 1
     along_out = P[k_out] - P[-1]
     along_out /= np.linalg.norm(along_out)
-    pts_out, _ = lead(P[-1], along_out, R[-1], r_out)
-    pts_out = pts_out[::-1]
+    tail = np.arange(len(P) - 1, k_out - 1, -1)  # the last stroke's end, backwards
+    pts_out, rot_out, _ = lead(
+        P[-1], along_out, r_out, P[k_out], raster.length - arc_s[tail], R[tail]
+    )
+    pts_out, rot_out = pts_out[::-1], rot_out[::-1]
     n_keep = k_out - k_in + 1
     parts_p[-1] = parts_p[-1][:n_keep]
     parts_r[-1] = parts_r[-1][:n_keep]
     parts_k[-1] = parts_k[-1][:n_keep]
     parts_p.append(pts_out)
-    parts_r.append(Rotation.concatenate([R[-1]] * len(pts_out)))
+    parts_r.append(rot_out)
     parts_k.append(np.zeros(len(pts_out), dtype=int))
 
     points = np.vstack(parts_p)

@@ -6,6 +6,12 @@ with end tangents of length ``2.4 g`` (``g`` = distance between the lined-up end
 on a panel) and zero second derivatives: tangent- and curvature-continuous with the strokes
 (curvature 0 at both ends), peak curvature ``2.20 / g`` (a half circle would have ``2 / g``
 with a jump from 0), reaching ``0.75 g`` beyond the stroke ends. The gun is off there.
+
+The gun's pose from where one stroke leaves the part's surface to where the next one comes
+back over it (run-out, turn, run-in) is a quintic in the rotation vector that takes over the
+strokes' turn rates and their derivatives at both ends (:func:`_off_paint_rotations`): on a
+curved part the rate the gun turns at along a stroke changes over that whole stretch, not
+within each run-on.
 """
 
 from __future__ import annotations
@@ -120,6 +126,71 @@ def _hermite(t: np.ndarray, p0, m0, m1, p1) -> np.ndarray:
     )
 
 
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    """``10 x^3 - 15 x^4 + 6 x^5`` of ``x`` clipped to [0, 1]: C2, flat at both ends."""
+    x = np.clip(x, 0.0, 1.0)
+    return 10 * x**3 - 15 * x**4 + 6 * x**5
+
+
+def _hat(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _inverse_right_jacobian(phi: np.ndarray) -> np.ndarray:
+    """``J_r(phi)^-1`` of SO(3): a body rate ``w`` of ``R exp(phi)`` is ``phi' = J_r^-1 w``."""
+    angle = float(np.linalg.norm(phi))
+    K = _hat(phi)
+    if angle < 1e-6:
+        return np.eye(3) + 0.5 * K + K @ K / 12.0
+    c = 1.0 / angle**2 - (1.0 + np.cos(angle)) / (2.0 * angle * np.sin(angle))
+    return np.eye(3) + 0.5 * K + c * (K @ K)
+
+
+def _off_paint_rotations(
+    a: Stroke, b: Stroke, x: np.ndarray, y: np.ndarray, length: float
+) -> Rotation:
+    """The gun's poses from the end of ``a``'s surface to the start of ``b``'s.
+
+    ``x`` (k,) in [0, 1] is the share of the ``length`` [m] from one to the other along the
+    raster (run-out, turn, run-in), from :attr:`~.strokes.Stroke.turn_edges` of ``a`` to
+    those of ``b``; ``y`` (k,) the share of the turn proper (between the two strokes' last
+    and first points; clipped to [0, 1]). ``R = R_a exp(theta)``, ``R_a`` the pose of ``a``
+    where its surface ends, ``theta`` the rotation vector: the quintic Hermite terms in
+    ``x`` that take over the strokes' body-frame turn rates ``w`` [rad/m] and their
+    derivatives at both ends (zero at the other end), plus ``log(R_a^-1 R_b)`` (``R_b``:
+    the pose of ``b`` where its surface starts) with the smoothstep in ``y``, so the change
+    of pose from one stroke to the next stays within the turn, where it was, and the pose,
+    the turn rate and its derivative are continuous where the gun leaves the part and
+    comes back. On a cylinder painted along its curvature the gun turns at ``w = 1 / R``
+    along each stroke and the next stroke turns it back: the rate now reverses over the
+    whole stretch, a peak change of ``3 w / length`` (R 0.6 m, ``w`` 1.45 rad/m, 0.45 m
+    off the part: 10 rad/m^2) where it used to fade to zero within each run-on and start
+    again (``1.5 w / overspray``: 22 rad/m^2 at 0.1 m), which held joint 6 at its
+    acceleration limit (540 deg/s^2) and slowed the gun
+    down before the part's edge (the horizontal cylinder: 94.6 % of the gun-on length at
+    speed, now 98.7 %). Without turn rates (a panel) this is the smoothstep slerp from
+    ``R_a`` to ``R_b`` within the turn.
+    """
+    spline_a = RotationSpline(a.s, a.rotations)
+    spline_b = RotationSpline(b.s, b.rotations)
+    end_a, start_b = a.turn_edges[1], b.turn_edges[0]
+    r_a, r_b = spline_a(end_a), spline_b(start_b)
+    w_a, dw_a = (np.asarray(spline_a(end_a, k)) for k in (1, 2))
+    w_b, dw_b = (np.asarray(spline_b(start_b, k)) for k in (1, 2))
+    delta = (r_a.inv() * r_b).as_rotvec()
+    inv = _inverse_right_jacobian(delta)
+    t = np.asarray(x, dtype=float)[:, None]
+    t3, t4, t5 = t**3, t**4, t**5
+    theta = (
+        (t - 6 * t3 + 8 * t4 - 3 * t5) * (length * w_a)
+        + (0.5 * t**2 - 1.5 * t3 + 1.5 * t4 - 0.5 * t5) * (length**2 * dw_a)
+        + _smoothstep(np.asarray(y, dtype=float))[:, None] * delta
+        + (-4 * t3 + 7 * t4 - 3 * t5) * (length * (inv @ w_b))
+        + (0.5 * t3 - t4 + 0.5 * t5) * (length**2 * (inv @ dw_b))
+    )
+    return r_a * Rotation.from_rotvec(theta)
+
+
 def _turn(a: Stroke, b: Stroke, step: float, index: int) -> tuple[np.ndarray, Rotation]:
     """Interior points and poses of the turn from the end of ``a`` to the start of ``b``."""
     p0, p1 = a.points[-1], b.points[0]
@@ -167,8 +238,9 @@ def join_strokes(
     Each stroke is sampled at equal steps of at most ``step`` along it (a cubic spline through
     its points with the chord-length parameter, so a straight stroke stays exactly
     straight); consecutive strokes are joined by the turn of the module docstring, sampled
-    at the same steps, its orientation slerped between the two strokes' end orientations
-    (with a quintic smoothstep, so the angular rate is zero at both ends). A cubic spline
+    at the same steps. From the surface's end on one stroke to its start on the next the
+    orientation is :func:`_off_paint_rotations`' (on a panel, a quintic smoothstep slerp
+    between the two strokes' orientations within the turn). A cubic spline
     through the result (chord-length parameter) stays within micrometres of the straight
     strokes wherever the gun is on.
 
@@ -215,9 +287,23 @@ def join_strokes(
             [arc[first] + stroke.paint_start * scale, arc[first] + stroke.paint_end * scale]
         )
         run_on.append([stroke.paint_start * scale, (stroke.length - stroke.paint_end) * scale])
+    quats = Rotation.concatenate(rotations).as_quat()
+    for i in range(len(strokes) - 1):  # the gun's poses off the part, from stroke to stroke
+        (first_a, last_a), (first_b, _) = bounds[i], bounds[i + 1]
+        scale_a = (arc[last_a] - arc[first_a]) / strokes[i].length
+        scale_b = (arc[bounds[i + 1][1]] - arc[first_b]) / strokes[i + 1].length
+        end = arc[first_a] + strokes[i].turn_edges[1] * scale_a
+        start = arc[first_b] + strokes[i + 1].turn_edges[0] * scale_b
+        off = np.flatnonzero((arc > end) & (arc < start))
+        if start > end and len(off):
+            x = (arc[off] - end) / (start - end)
+            turn0, turn1 = arc[last_a], arc[first_b]  # the turn proper
+            y = (arc[off] - turn0) / (turn1 - turn0)
+            rot = _off_paint_rotations(strokes[i], strokes[i + 1], x, y, start - end)
+            quats[off] = rot.as_quat()
     return RasterPath(
         positions=all_positions,
-        rotations=Rotation.concatenate(rotations),
+        rotations=Rotation.from_quat(quats),
         stroke=np.concatenate(labels),
         paint_spans=np.array(spans),
         arc_length=arc,

@@ -230,6 +230,10 @@ class Stroke:
         slant: ``(start, end)``: how slanted the part's outline is where the stroke crosses it,
             ``|tan|`` of its angle to the across direction (0: square to the stroke, as on a
             panel); a film spec paints that much further past a slanted outline.
+        edges: ``(start, end)``: arc lengths where the stroke's own poses (the part's
+            surface) begin and end, its run-in before and its run-out after [m]; the raster
+            turns the gun from there (:func:`~.raster.join_strokes`). ``None``: the paint
+            span's ends (a panel's, where they are the same).
         length: arc length of the stroke, the chord length of ``points`` [m] (computed).
     """
 
@@ -238,6 +242,7 @@ class Stroke:
     paint_start: float
     paint_end: float
     slant: tuple[float, float] = (0.0, 0.0)
+    edges: tuple[float, float] | None = None
     length: float = field(init=False)
 
     def __post_init__(self) -> None:
@@ -260,6 +265,16 @@ class Stroke:
         object.__setattr__(self, "paint_start", min(max(start, 0.0), length))
         object.__setattr__(self, "paint_end", min(max(end, 0.0), length))
         object.__setattr__(self, "length", length)
+        if self.edges is not None:
+            e0, e1 = (min(max(float(e), 0.0), length) for e in self.edges)
+            if not e0 <= e1:
+                raise PathError(f"stroke edges [{e0:.6g}, {e1:.6g}] m are not in order")
+            object.__setattr__(self, "edges", (e0, e1))
+
+    @property
+    def turn_edges(self) -> tuple[float, float]:
+        """:attr:`edges`, or the paint span's ends when they are not given [m]."""
+        return self.edges if self.edges is not None else (self.paint_start, self.paint_end)
 
     @property
     def s(self) -> np.ndarray:
@@ -275,6 +290,9 @@ class Stroke:
             paint_start=self.length - self.paint_end,
             paint_end=self.length - self.paint_start,
             slant=(self.slant[1], self.slant[0]),
+            edges=None
+            if self.edges is None
+            else (self.length - self.edges[1], self.length - self.edges[0]),
         )
 
 
@@ -515,6 +533,97 @@ def _outline_slant(outline, point: np.ndarray, along: np.ndarray, across: np.nda
     return float(min(abs(edge @ along) / max(abs(edge @ across), 1e-9), _MAX_SLANT))
 
 
+class _AxisRays:
+    """Whether gun axes meet a mesh: rays from the TCP along the gun axis, Moeller-Trumbore.
+
+    A ray meets the mesh when it crosses one of its faces between the TCP and twice the
+    standoff; only the faces whose centroid lies within the standoff plus the largest face
+    radius of the aim point (``standoff`` along the axis) are tried.
+    """
+
+    def __init__(self, mesh, standoff: float) -> None:
+        self.tri = np.asarray(mesh.triangles)
+        centers = self.tri.mean(axis=1)
+        self.tree = cKDTree(centers)
+        self.reach = standoff + float(np.max(np.linalg.norm(self.tri - centers[:, None], axis=2)))
+        self.standoff = standoff
+
+    def meet(self, origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """(k,) bool: the rays from ``origin`` (k, 3) along unit ``direction`` (k, 3)."""
+        out = np.zeros(len(origin), dtype=bool)
+        middle = origin + self.standoff * direction
+        for k, near in enumerate(self.tree.query_ball_point(middle, self.reach)):
+            if not near:
+                continue
+            t = self.tri[near]
+            e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+            p = np.cross(direction[k], e2)
+            det = np.einsum("ij,ij->i", e1, p)
+            ok = np.abs(det) > 1e-15
+            inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+            rel = origin[k] - t[:, 0]
+            u = np.einsum("ij,ij->i", rel, p) * inv
+            q = np.cross(rel, e1)
+            v = (q @ direction[k]) * inv
+            d = np.einsum("ij,ij->i", e2, q) * inv
+            inside = (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0)
+            out[k] = bool(np.any(ok & inside & (d > 0.0) & (d < 2.0 * self.standoff)))
+        return out
+
+
+#: How far from the section's end along the stroke the gun's axis is looked for where it
+#: meets the part's outline [m].
+_AXIS_SEARCH = 0.03
+_AXIS_BISECTIONS = 12  # halvings of a point step where the axis crosses the outline
+#: A crossing this close to the section's end is the section's end [m] (a straight stroke's
+#: axis runs along the outline's edge there, and meets it or not by rounding).
+_AXIS_SNAP = 1e-5
+
+
+def _where_axis_meets(
+    rays: _AxisRays,
+    points: np.ndarray,
+    axes: np.ndarray,
+    chord: np.ndarray,
+    nominal: int,
+    entering: bool,
+    spacing: float,
+) -> float:
+    """The arc length along a stroke where its gun axis crosses the part's outline.
+
+    ``points`` (k, 3) and ``axes`` (k, 3) are the stroke's TCP and gun axis, ``chord`` (k,)
+    their arc length, ``nominal`` the index of the section's end (where the surface point
+    leaves the mesh), ``entering`` whether the stroke comes over the part there (its start)
+    or leaves it (its end). Within :data:`_AXIS_SEARCH` of it, the crossing of the axis
+    nearest to it (a point whose axis misses next to one whose axis meets the part), found
+    to a few micrometres by bisecting the step between them (position and axis interpolated
+    linearly); the nominal arc length when there is none (the axis meets the part, or
+    misses it, all along the stretch) or the crossing is within :data:`_AXIS_SNAP` of it.
+    """
+    w = int(np.ceil(_AXIS_SEARCH / spacing))
+    lo, hi = max(nominal - w, 0), min(nominal + w, len(points) - 1)
+    idx = np.arange(lo, hi + 1)
+    meet = rays.meet(points[idx], axes[idx])
+    inner = meet[1:] if entering else meet[:-1]
+    outer = meet[:-1] if entering else meet[1:]
+    steps = np.flatnonzero(inner & ~outer)  # between idx[j] and idx[j + 1]
+    if not len(steps):
+        return float(chord[nominal])
+    j = int(steps[np.argmin(np.abs(idx[steps] + 0.5 - nominal))])
+    a, b = idx[j], idx[j + 1]
+    f_out, f_in = (0.0, 1.0) if entering else (1.0, 0.0)  # the fractions known to miss / meet
+    for _ in range(_AXIS_BISECTIONS):
+        f = 0.5 * (f_out + f_in)
+        p = points[a] + f * (points[b] - points[a])
+        z = axes[a] + f * (axes[b] - axes[a])
+        if rays.meet(p[None], (z / np.linalg.norm(z))[None])[0]:
+            f_in = f
+        else:
+            f_out = f
+    crossing = float(chord[a] + f_in * (chord[b] - chord[a]))
+    return float(chord[nominal]) if abs(crossing - chord[nominal]) <= _AXIS_SNAP else crossing
+
+
 def mesh_strokes(
     part: MeshPart, brush: Brush, raster: Raster, *, spacing: float = 0.005
 ) -> tuple[Stroke, ...]:
@@ -534,7 +643,10 @@ def mesh_strokes(
     computed as ``across`` projected into the tangent plane (the same vector, since the
     section is normal to ``across``, without differentiating the section's points). Each
     stroke runs on for ``overspray`` along its end tangents, the orientation turning at a
-    rate that fades to zero (:func:`_extend_rotations`). Strokes on successive planes
+    rate that fades to zero (:func:`_extend_rotations`; between two strokes the raster turns
+    the gun from the surface's end, :attr:`Stroke.edges`). The gun is on where its axis
+    meets the part (:func:`_where_axis_meets`), which the smoothed TCP line and normals put
+    a few millimetres beside the section's ends. Strokes on successive planes
     alternate direction (snake order); several pieces on one plane are painted one after the
     other in the plane's direction.
 
@@ -569,6 +681,7 @@ def mesh_strokes(
     # the vertices within the radius count (a nearest-k cut would be a hard edge: jerks)
     radius = 0.5 * brush.fan_width
     fit = SurfaceFit(fm, radius=radius, sample_spacing=radius / 8, max_neighbours=256)
+    rays = _AxisRays(fm, brush.standoff)
     # a stroke whose centre line lies beyond the part's edge (raster.edge_offset > 0) is cut
     # just inside the edge and carried out beyond it, along the surface, by the rest
     inside = min(1e-3, 0.01 * (hi - lo))
@@ -630,7 +743,21 @@ def mesh_strokes(
             chord = np.concatenate(
                 [[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
             )
-            paint = chord[[n_ext, n_ext + len(tcp) - 1]]  # the part's edges, after smoothing
+            # the gun goes on and off where its axis meets the part's outline: the section's
+            # ends are on it, but the smoothed TCP line and normals aim beside them (the
+            # dish: 1.6-1.7 mm outside its jagged rim, where 0.4 % of the gun-on axes missed
+            # the part; convex parts: 3-5 mm inside, where the gun went off early)
+            ends = (n_ext, n_ext + len(tcp) - 1)  # the part's edges, after smoothing
+            edges = chord[list(ends)]
+            paint = edges
+            if out == 0.0:  # (a centre line beyond the part's edge aims beside it by design)
+                axes = rot.apply([0.0, 0.0, 1.0])
+                paint = [
+                    _where_axis_meets(rays, points, axes, chord, k, k == ends[0], spacing)
+                    for k in ends
+                ]
+                if not paint[0] < paint[1]:
+                    paint = edges
             slant = (
                 _outline_slant(outline, pts[0], pts[1] - pts[0], across),
                 _outline_slant(outline, pts[-1], pts[-1] - pts[-2], across),
@@ -641,6 +768,7 @@ def mesh_strokes(
                 paint_start=float(paint[0]),
                 paint_end=float(paint[1]),
                 slant=slant,
+                edges=(float(edges[0]), float(edges[1])),
             )
             pieces.append(((pts[0] @ d), stroke))
         if not pieces:
