@@ -43,6 +43,8 @@ __all__ = [
 ]
 
 _COVERAGE_SPACING = 0.01  # m: surface points the coverage is counted on
+#: The variance ratio along a mesh's principal axes below which it counts as round.
+_ELONGATED = 1.1
 _SAME_DIRECTION_DEG = 10.0  # a principal axis this close to a named direction is that one
 
 
@@ -212,7 +214,8 @@ def candidate_rasters(part: Panel | MeshPart, raster: Raster) -> list[Raster]:
 
     For a panel, ``auto`` is horizontal (its edges are the principal axes). For a mesh, the
     principal axes of the painted vertices in the principal plane are added unless within
-    10 deg of horizontal or vertical.
+    10 deg of horizontal or vertical, or the part is round (the vertices' variances along
+    the two axes within :data:`_ELONGATED` of each other: the axes are then rounding's).
     """
     named = [Direction.HORIZONTAL, Direction.VERTICAL]
     if isinstance(part, Panel):
@@ -220,7 +223,9 @@ def candidate_rasters(part: Panel | MeshPart, raster: Raster) -> list[Raster]:
     out = [dataclasses.replace(raster, direction=d) for d in named]
     rel = part.facing_mesh.vertices - part.center
     uv = np.column_stack([rel @ part.right, rel @ part.up])
-    _, vecs = np.linalg.eigh(np.cov(uv.T))
+    spread, vecs = np.linalg.eigh(np.cov(uv.T))
+    if spread[1] < _ELONGATED * spread[0]:
+        return out  # a round part (a dome, a disc): its principal axes are noise
     for a, b in vecs.T:
         axis = a * part.right + b * part.up
         tilt = np.degrees(np.arctan2(abs(b), abs(a)))  # from horizontal
@@ -262,6 +267,7 @@ def plan_tool_path(
     raster: Raster,
     plan: Callable[[RasterPath], Program],
     required: float,
+    layout: Callable[[Raster], tuple[Brush, Raster]] | None = None,
 ) -> ToolPath:
     """Lay the strokes and plan the program, choosing the direction when ``auto``.
 
@@ -272,6 +278,9 @@ def plan_tool_path(
         raster: the job's raster (``direction`` may be ``auto``).
         plan: plans the whole program over a raster path (the job's robot and limits).
         required: ``part.coverage``, the share a candidate must reach to be preferred.
+        layout: the brush and raster a candidate direction is laid with (its pitch and outer
+            strokes, :meth:`~.job.Job.for_direction`); ``brush`` and the candidate itself if
+            ``None``.
 
     Returns:
         The chosen candidate and all those tried.
@@ -283,14 +292,16 @@ def plan_tool_path(
     """
     auto = raster.direction is Direction.AUTO
     whole = part.whole if isinstance(part, Assembly) else part
+
+    def attempt(r: Raster) -> Candidate:
+        return _try(part, *((brush, r) if layout is None else layout(r)), plan)
+
     if not auto:
         first = _try(part, brush, raster, plan)
         if first.program is not None:
             return ToolPath(first, (first,), False, required)
         others = [
-            _try(part, brush, r, plan)
-            for r in candidate_rasters(whole, raster)
-            if _name(r.direction) != first.name
+            attempt(r) for r in candidate_rasters(whole, raster) if _name(r.direction) != first.name
         ]
         works = [c for c in others if c.program is not None and c.program.violation() is None]
         if not works:
@@ -302,7 +313,7 @@ def plan_tool_path(
             first.name,
             f"{first.outcome}; raster.direction {works[0].name} plans ({hint})",
         ) from first.error
-    tried = [_try(part, brush, r, plan) for r in candidate_rasters(whole, raster)]
+    tried = [attempt(r) for r in candidate_rasters(whole, raster)]
     ok = [c for c in tried if c.program is not None and c.program.violation() is None]
     if not ok and len(tried) == 1 and tried[0].error is not None:
         raise tried[0].error
