@@ -7,6 +7,7 @@ noether's mesh modifiers -> tool-path planners -> tool-path modifiers):
 * :mod:`.strokes`: stroke planners over a part (the brush and the raster settings);
 * :mod:`.raster`: strokes joined by U-turns into one pose sequence;
 * :mod:`.program`: approach, the look-ahead over the raster, retract, gun events;
+* :mod:`.surface_speed`: the TCP speed along the strokes from the surface's curvature;
 * :mod:`.film`: the deposition model;
 * :mod:`.job`: the job file; :mod:`.paint`: the chain itself.
 

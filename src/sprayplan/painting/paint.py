@@ -20,10 +20,12 @@ margin (``film.margin``, by default half the fan width from the outline); the sp
 
 With a spec the film is what the program is planned for (:func:`paint`): the pitch and
 the outer strokes come from the fan's profile (:func:`~.pitch.plan_layout`, at job load),
-and the film's mean inside the margin is calibrated on the part itself, which the plane's
-closed form misses on a curved part: the gun's build rate is scaled to the thickness (the
-film is linear in it), or, when the job fixes the flow, the painting speed is re-planned
-(the film goes as one over the speed) until the mean is within 1 %.
+the TCP speed along each stroke from the surface's curvature, so that the footprint moves at
+one speed (:mod:`.surface_speed`), and the film's mean inside the margin is calibrated on the
+part itself, which the plane's closed form misses on a curved part: the gun's build rate is
+scaled to the thickness (the film is linear in it), or, when the job fixes the flow, the
+painting speed is re-planned (the film goes as one over the speed) until the mean is within
+1 %.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from .part import SurfaceGrid
 from .program import Program, ProgramPath, paint_past, plan_program
 from .spec import SpecFigures, boundary_distance, spec_figures, spec_shortfall_message
 from .strokes import across_extent
+from .surface_speed import SurfaceSpeed
 from .toolpath import ToolPath, check_coverage, plan_tool_path
 from .tuning import Tuning, calibrate, tune
 
@@ -61,6 +64,9 @@ __all__ = [
 ]
 
 Progress = Callable[[str, float], None]
+
+#: How a spec's program sets the TCP speed along the strokes from the surface.
+SURFACE_SPEED = SurfaceSpeed()
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,6 +199,8 @@ class PaintResult:
         if self.job.raster.edge_offset is not None:
             doc["edge_offset_m"] = self.job.raster.edge_offset
         doc["gun_extend_m"] = self.job.gun.extend
+        if self.program.surface_speed is not None:
+            doc["surface_speed_min"] = float(self.program.surface_speed.factor.min())
         if self.transfer is not None:
             doc["transfer_efficiency"] = self.transfer
         if self.tool_path is not None:
@@ -253,6 +261,14 @@ class PaintResult:
             f"paint speed {job.paint_limits.speed:.4g} m/s, build rate "
             f"{job.spray.build_rate_um_s:.4g} um/s ({flow})"
         )
+        profile = self.program.surface_speed
+        if profile is not None and profile.factor.min() < 0.999:  # it slows the gun somewhere
+            lines.append(
+                f"TCP speed along the strokes set from the surface: the footprint at "
+                f"{profile.ratio.min():.3f}-{profile.ratio.max():.3f} of the TCP speed, held at "
+                f"{profile.reference:.3f} by a TCP speed down to "
+                f"{100 * profile.factor.min():.1f} % of the paint speed"
+            )
         if self.transfer is not None:
             lines.append(f"transfer to the part {100 * self.transfer:.1f} % of the paint sprayed")
         spec, film = job.spec, self.film
@@ -483,7 +499,12 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
 
 
 def _program(job: Job, raster, progress: Progress | None, speed_cap=None) -> Program:
-    """The whole program over ``raster`` at the job's paint speed, checked in its cell."""
+    """The whole program over ``raster`` at the job's paint speed, checked in its cell.
+
+    With a spec, the TCP speed along the strokes is set from the surface (:mod:`.surface_speed`)
+    unless ``speed_cap`` is given: the film's cap (:mod:`.tuning`) is measured on a program
+    that had it, and carries it.
+    """
     cm = collision_model(job)  # .clearance: the robot, the part and the cell
     if cm is not None:
         check_home(job, cm)
@@ -499,6 +520,7 @@ def _program(job: Job, raster, progress: Progress | None, speed_cap=None) -> Pro
         progress=progress,
         collision=cm,
         speed_cap=speed_cap,
+        surface_speed=SURFACE_SPEED if job.spec is not None and speed_cap is None else None,
     )
 
 

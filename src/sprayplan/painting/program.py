@@ -52,6 +52,7 @@ from ..planning.planner import plan
 from ..planning.results import Plan, PlannerSettings
 from ..planning.trajectory import LimitCheck, Trajectory
 from .raster import RasterPath
+from .surface_speed import SpeedProfile, SurfaceSpeed, surface_speed_profile
 
 __all__ = [
     "AT_SPEED_LEVEL",
@@ -153,7 +154,10 @@ class GunEvent:
 
 @dataclass(frozen=True)
 class SlowDown:
-    """A stretch over the part where the gun runs below :data:`AT_SPEED_LEVEL` x speed.
+    """A stretch over the part where the gun runs below :data:`AT_SPEED_LEVEL` x the set speed.
+
+    The set speed is :meth:`Program.set_speed`: the painting speed, or the speed set from the
+    surface along the strokes.
 
     Attributes:
         stroke: stroke number (from 1).
@@ -339,6 +343,8 @@ class Program:
         clearance: the collision check of the whole output (``None``: no collision model).
         rerouted: the joint moves re-routed around an obstacle (``"approach"``,
             ``"retract"``).
+        surface_speed: the footprint's speed along the gun-on spans the TCP speed was capped
+            by (:mod:`.surface_speed`), or ``None``.
     """
 
     trajectory: Trajectory
@@ -356,6 +362,7 @@ class Program:
     timings: dict[str, float] = field(default_factory=dict)
     clearance: ClearanceReport | None = None
     rerouted: tuple[str, ...] = ()
+    surface_speed: SpeedProfile | None = None
 
     def check_clearance(self) -> None:
         """Raise :class:`AcceptanceError` (exit 3) when the program hits or grazes something.
@@ -389,12 +396,12 @@ class Program:
 
     def summary(self) -> ProgramSummary:
         """The program's figures."""
-        tr, lim = self.trajectory, self.limits
+        tr = self.trajectory
         worst, who = self.check.by_limit(tr.joint_names)
         a0, a1 = self.segments["approach"]
         r0, r1 = self.segments["retract"]
         painted = float(np.sum(self.spray_spans[:, 1] - self.spray_spans[:, 0]))
-        share = share_at_speed(tr.s, tr.v, self.gun.astype(bool), lim.speed)
+        share = share_at_speed(tr.s, tr.v, self.gun.astype(bool), self.set_speed())
         return ProgramSummary(
             strokes=len(self.spray_spans),
             painted_length=painted,
@@ -411,9 +418,20 @@ class Program:
             rerouted=self.rerouted,
         )
 
+    def set_speed(self) -> np.ndarray:
+        """(M,) the TCP speed the program asks for at each output sample [m/s].
+
+        The painting speed (``limits.speed``), times the factor of the speed set from the
+        surface (:attr:`surface_speed`) where there is one: what a slow-down is measured by.
+        """
+        tr, speed = self.trajectory, self.limits.speed
+        if self.surface_speed is None:
+            return np.full(len(tr.s), speed)
+        return self.surface_speed.cap(speed)(tr.s)
+
     def _slow_downs(self) -> tuple[SlowDown, ...]:
         tr = self.trajectory
-        slow = self.gun.astype(bool) & (tr.v < AT_SPEED_LEVEL * self.limits.speed)
+        slow = self.gun.astype(bool) & (tr.v < AT_SPEED_LEVEL * self.set_speed())
         out = []
         k = 0
         while k < len(slow):
@@ -750,6 +768,7 @@ def plan_program(
     progress: Callable[[str, float], None] | None = None,
     collision: CollisionModel | None = None,
     speed_cap: Callable[[np.ndarray], np.ndarray] | None = None,
+    surface_speed: SurfaceSpeed | None = None,
 ) -> Program:
     """Plan a whole paint program, from ``home_q`` at rest back to it.
 
@@ -770,6 +789,10 @@ def plan_program(
         speed_cap: a TCP speed cap along the program path, ``speed_cap(s)`` [m/s] at arc
             lengths ``s`` [m] (a film's speed profile, :mod:`.tuning`); ``None``: the
             painting speed everywhere.
+        surface_speed: set the TCP speed along the gun-on spans from the surface, so that
+            the footprint moves at one speed (:func:`.surface_speed.surface_speed_profile`,
+            at most the painting speed); with ``speed_cap`` too, the lower of the two caps;
+            ``None``: no such cap.
 
     Returns:
         The program, every limit checked on its output (and its clearance, with a
@@ -792,6 +815,11 @@ def plan_program(
         past = paint_past(gun, raster)
         spans = prog.spray_spans + np.column_stack([-past[:, 0], past[:, 1]])
         prog = dataclasses.replace(prog, spray_spans=spans)
+    profile = None
+    if surface_speed is not None:  # the footprint held at one speed along the strokes
+        profile = surface_speed_profile(prog, raster.brush.standoff, surface_speed)
+        speed_cap = _lower(speed_cap, profile.cap(limits.speed))
+
     timings["program path"] = time.perf_counter() - clock
     try:
         path_plan = plan(robot, prog.path, limits, settings, seed, progress, speed_cap=speed_cap)
@@ -899,7 +927,17 @@ def plan_program(
         timings=timings,
         clearance=report,
         rerouted=tuple(rerouted),
+        surface_speed=profile,
     )
+
+
+def _lower(
+    a: Callable[[np.ndarray], np.ndarray] | None, b: Callable[[np.ndarray], np.ndarray]
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The lower of two speed caps along the path (``b`` alone if ``a`` is ``None``)."""
+    if a is None:
+        return b
+    return lambda s: np.minimum(a(s), b(s))
 
 
 def _place(prog: ProgramPath, s: float) -> str:
@@ -923,18 +961,21 @@ def _place(prog: ProgramPath, s: float) -> str:
     return f"{what} at ({x:.3f}, {y:.3f}, {z:.3f}) m"
 
 
-def share_at_speed(s: np.ndarray, v: np.ndarray, on: np.ndarray, speed: float) -> float:
+def share_at_speed(
+    s: np.ndarray, v: np.ndarray, on: np.ndarray, speed: float | np.ndarray
+) -> float:
     """Share (0-1) of the gun-on length travelled at >= :data:`AT_SPEED_LEVEL` x ``speed``.
 
     Args:
         s: (M,) arc length [m].
         v: (M,) speed [m/s].
         on: (M,) bool, paint leaves the gun.
-        speed: the set speed [m/s].
+        speed: the set speed [m/s], one for all, or (M,) at each sample.
     """
     ds = np.diff(s)
     both = on[1:] & on[:-1]
-    fast = 0.5 * (v[1:] + v[:-1]) >= AT_SPEED_LEVEL * speed
+    set_speed = np.broadcast_to(np.asarray(speed, dtype=float), np.shape(v))
+    fast = 0.5 * (v[1:] + v[:-1]) >= AT_SPEED_LEVEL * 0.5 * (set_speed[1:] + set_speed[:-1])
     total = float(ds[both].sum())
     return float(ds[both & fast].sum() / total) if total > 0 else 0.0
 

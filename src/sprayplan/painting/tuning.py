@@ -8,13 +8,14 @@ planned joints), never on a model of it:
   it, the painting speed is re-planned (the film goes as one over the speed), up to
   ``limits.speed``.
 * :func:`speed_cap_from_film`: where the film is still off along the strokes (slow-downs near
-  the part, curvature that changes along a stroke, the ends of the strokes at the part's
-  outline), a TCP speed cap along the path: at each gun-on sample, the speed there times the
-  local film over the target (the film goes as one over the speed), the local film the mean
-  over the part within half a pitch of where the gun aims, smoothed over the fan's depth, at
-  most ``limits.speed``. The planner takes it as a cap (:func:`sprayplan.planning.planner.plan`,
-  ``speed_cap``), so every limit still holds; the program is re-planned, re-calibrated, and
-  kept only if its share in the spec's band grew (:func:`tune`, a few rounds at most).
+  the part, the ends of the strokes at the part's outline, what the speed set from the
+  surface's curvature, :mod:`.surface_speed`, leaves), a TCP speed cap along the path: at
+  each gun-on sample, the speed there times the local film over the target (the film goes as
+  one over the speed), the local film the mean over the part within half a pitch of where the
+  gun aims, smoothed over the fan's depth, at most ``limits.speed``. The planner takes it as a
+  cap (:func:`sprayplan.planning.planner.plan`, ``speed_cap``), so every limit still holds;
+  the program is re-planned, re-calibrated, and kept only if its share in the spec's band grew
+  (:func:`tune`, a few rounds at most).
 
 Peer planners (TOPP-RA, Ruckig, MoveIt) do not know the film; paint simulators compute it and
 leave the correction to a person.
