@@ -627,3 +627,55 @@ def test_auto_direction_candidates_keep_the_rasters_settings():
     raster = Raster("auto", overspray=0.07, edge_offset=0.01, reach=True)
     for r in candidate_rasters(part, raster):
         assert (r.overspray, r.edge_offset, r.reach) == (0.07, 0.01, True)
+
+
+def test_a_raster_that_leaves_reach_with_the_continued_turn_rate_is_planned_faded(brush):
+    """The tool path's fallback: where the program over the raster whose turn rate continues
+    off the part fails (IK, limits), the same strokes with the rate faded within each run-on
+    are planned instead, and the candidate keeps that path; other errors are not retried."""
+    from sprayplan.errors import AcceptanceError, IKError
+    from sprayplan.painting.raster import lay_raster
+    from sprayplan.painting.toolpath import _try
+
+    part = MeshPart(cylinder_patch())
+    raster = Raster("horizontal", overspray=0.1)
+    continued = lay_raster(part, brush, raster)
+    faded = lay_raster(part, brush, raster, continue_turn_rate=False)
+    np.testing.assert_array_equal(continued.positions, faded.positions)
+    off = (continued.rotations.inv() * faded.rotations).magnitude()
+    assert off.max() > np.radians(0.5)  # the curved part's turns differ off the part
+    # on the part, where the gun paints, the poses are the strokes' own in both (to 1e-5
+    # rad: a gun-on end where the axis meets the outline may lie a step past the surface's
+    # end, where the continued rate agrees with the stroke's to second order)
+    s = continued.arc_length
+    on = np.zeros(len(s), dtype=bool)
+    for a, b in continued.paint_spans:
+        on |= (s >= a) & (s <= b)
+    assert off[on].max() < 1e-5
+    # faded: off the part, the poses are those of the strokes' run-ons and the slerp
+    plain = join_strokes(mesh_strokes(part, brush, raster), brush, continue_turn_rate=False)
+    assert (plain.rotations.inv() * faded.rotations).magnitude().max() < 1e-12
+
+    planned = []
+    from types import SimpleNamespace
+
+    program = SimpleNamespace(
+        violation=lambda: None,
+        summary=lambda: SimpleNamespace(cycle_time=9.0, gun_on_at_speed=1.0),
+    )
+
+    def plan(path):
+        planned.append(path)
+        if path is continued:
+            raise IKError(5, 0.1, 0, (1e-3, 0.0), "reach")
+        return program
+
+    got = _try(part, brush, raster, plan)
+    assert planned == [continued, faded]
+    assert got.path is faded and got.program is program and "faded" in got.outcome
+
+    def collides(path):
+        raise AcceptanceError("clearance", -0.01, 0.02, "collision on the turn after stroke 1")
+
+    refused = _try(part, brush, raster, collides)
+    assert refused.program is None and "collision" in refused.outcome

@@ -59,7 +59,7 @@ from .pitch import StrokeLayout, edge_extension, plan_layout, speed_for_thicknes
 from .program import Approach, GunTiming
 from .raster import RasterPath, lay_raster
 from .spec import Spec
-from .strokes import Assembly, Brush, Direction, Raster, across_extent
+from .strokes import Assembly, Brush, Raster, across_extent
 
 __all__ = ["Job", "FilmGrid", "load_job", "is_job_file"]
 
@@ -173,37 +173,6 @@ class Job:
         if self.paint_speed is None or self.paint_speed == self.limits.speed:
             return self.limits
         return dataclasses.replace(self.limits, speed=self.paint_speed)
-
-    def for_direction(self, direction: Direction | str | tuple[float, float, float]) -> Job:
-        """The job with its raster along ``direction``: one candidate of ``raster.direction: auto``.
-
-        Where the planner laid out the pitch and the outer strokes for a spec (the job fixes
-        neither ``brush.overlap`` nor ``raster.edge_offset``), they are laid out again over
-        this direction's extent across the strokes (:func:`~.pitch.plan_layout`): a layout
-        made for the part's height puts vertical strokes' ends where the part's width wants
-        none (the hood: the top turns 46 mm higher, out of reach). The build rate follows
-        the pitch (the mean film is ``f_max A / (v p)``), or, when the job gives the flow,
-        the paint speed does. Several surfaces keep the job's layout.
-        """
-        raster = dataclasses.replace(self.raster, direction=direction)
-        lay = self.layout
-        if self.spec is None or lay is None or lay.edge_offset is None or self.surfaces is not None:
-            return dataclasses.replace(self, raster=raster)
-        layout = plan_layout(self.spray, across_extent(self.part, raster), self.spec)
-        if layout.edge_offset is not None:
-            raster = dataclasses.replace(raster, edge_offset=layout.edge_offset)
-        brush = Brush(self.brush.fan_width, self.brush.standoff, layout.overlap)
-        spray, speed = self.spray, self.paint_speed
-        if self.flow_given:
-            speed = min(
-                speed_for_thickness(spray, brush.pitch, self.spec.thickness_um), self.limits.speed
-            )
-        else:
-            rate = spray.build_rate_um_s * brush.pitch / self.brush.pitch
-            spray = dataclasses.replace(spray, build_rate_um_s=rate)
-        return dataclasses.replace(
-            self, brush=brush, spray=spray, raster=raster, layout=layout, paint_speed=speed
-        )
 
     def raster_path(self) -> RasterPath:
         """The joined strokes over the part."""

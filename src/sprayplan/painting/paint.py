@@ -44,7 +44,7 @@ from .job import Job
 from .part import SurfaceGrid
 from .program import Program, ProgramPath, paint_past, plan_program
 from .spec import SpecFigures, boundary_distance, spec_figures, spec_shortfall_message
-from .strokes import Brush, Raster, across_extent
+from .strokes import across_extent
 from .surface_speed import SurfaceSpeed
 from .toolpath import ToolPath, check_coverage, plan_tool_path
 from .tuning import Tuning, calibrate, tune
@@ -450,20 +450,13 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
         progress("tool path", 0.0)
     # .toolpath: strokes (.strokes) joined by U-turns (.raster), the program (.program:
     # approach, look-ahead, retract) planned, per raster direction when it is auto
-    def laid(raster: Raster) -> tuple[Brush, Raster]:  # each candidate with its own layout
-        candidate = job.for_direction(raster.direction)
-        return candidate.brush, candidate.raster
-
     tool_path = plan_tool_path(
         job.part if job.surfaces is None else job.surfaces,
         job.brush,
         job.raster,
         lambda r: _program(job, r, progress),
         job.coverage,
-        layout=laid,
     )
-    if tool_path.auto:  # the job as laid along the direction chosen
-        job = job.for_direction(tool_path.chosen.raster.direction)
     raster, program = tool_path.path, tool_path.program
     if not with_film:
         return PaintResult(job, program, tool_path=tool_path)

@@ -235,7 +235,11 @@ def _turn(a: Stroke, b: Stroke, step: float, index: int) -> tuple[np.ndarray, Ro
 
 
 def join_strokes(
-    strokes: tuple[Stroke, ...] | list[Stroke], brush: Brush, step: float = 0.002
+    strokes: tuple[Stroke, ...] | list[Stroke],
+    brush: Brush,
+    step: float = 0.002,
+    *,
+    continue_turn_rate: bool = True,
 ) -> RasterPath:
     """Join strokes by smooth U-turns into one dense pose sequence.
 
@@ -252,6 +256,11 @@ def join_strokes(
         strokes: the strokes, in the order painted (as :func:`panel_strokes` returns them).
         brush: the brush they were made for (kept in the result for the film model).
         step: largest distance between consecutive points [m].
+        continue_turn_rate: off the part, the orientation of :func:`_off_paint_rotations`;
+            ``False``: the strokes' own run-on orientations (the turn rate fading to zero
+            within each run-on) and the smoothstep slerp within the turn, which turn the gun
+            less on a long stretch off the part (the fallback of
+            :func:`~.toolpath.plan_tool_path` where the continued rate leaves reach).
 
     Returns:
         The raster path.
@@ -293,7 +302,7 @@ def join_strokes(
         run_on.append([stroke.paint_start * scale, (stroke.length - stroke.paint_end) * scale])
         reaches.append([stroke.reach[0] * scale, stroke.reach[1] * scale])
     quats = Rotation.concatenate(rotations).as_quat()
-    for i in range(len(strokes) - 1):  # the gun's poses off the part, from stroke to stroke
+    for i in range(len(strokes) - 1 if continue_turn_rate else 0):  # off the part
         (first_a, last_a), (first_b, _) = bounds[i], bounds[i + 1]
         scale_a = (arc[last_a] - arc[first_a]) / strokes[i].length
         scale_b = (arc[bounds[i + 1][1]] - arc[first_b]) / strokes[i + 1].length
@@ -320,13 +329,15 @@ def join_strokes(
 
 
 @functools.lru_cache(maxsize=8)
-def lay_raster(part, brush: Brush, raster) -> RasterPath:
+def lay_raster(part, brush: Brush, raster, continue_turn_rate: bool = True) -> RasterPath:
     """The strokes over ``part`` (:func:`~.strokes.part_strokes`) joined into one raster.
 
     Laid once per ``(part, brush, raster)`` (a part by identity, the settings by value) and
     kept for the last few: the job lays its strokes when it loads (a fan wider than the
     part is a job error before any planning) and the tool path plans the same raster again;
     on a mesh the surface fit behind the strokes is most of that time. The result is
-    immutable (read-only arrays), so sharing it is safe.
+    immutable (read-only arrays), so sharing it is safe. ``continue_turn_rate``: as for
+    :func:`join_strokes`.
     """
-    return join_strokes(part_strokes(part, brush, raster), brush)
+    strokes = part_strokes(part, brush, raster)
+    return join_strokes(strokes, brush, continue_turn_rate=continue_turn_rate)

@@ -26,7 +26,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..errors import AcceptanceError, ScenarioError, SprayPlanError
+from ..errors import AcceptanceError, IKError, PlanningError, ScenarioError, SprayPlanError
 from .part import MeshPart, Panel
 from .program import Program
 from .raster import RasterPath, lay_raster
@@ -241,12 +241,22 @@ def _try(
     plan: Callable[[RasterPath], Program],
 ) -> Candidate:
     name = _name(raster.direction)
+    note = ""
     try:
         path = lay_raster(part, brush, raster)
     except SprayPlanError as exc:
         return Candidate(name, raster, None, None, None, f"no strokes: {exc}", exc)
     try:
         program = plan(path)
+    except (IKError, PlanningError) as exc:
+        # the turn rate continued off the part turns the gun further on a long stretch (a
+        # spec's run-on): where that leaves reach or a limit, the rate faded within the run-ons
+        faded = lay_raster(part, brush, raster, continue_turn_rate=False)
+        try:
+            program = plan(faded)
+        except SprayPlanError:
+            return Candidate(name, raster, path, None, None, f"refused: {exc}", exc)
+        path, note = faded, " (the turn rate faded within the run-ons)"
     except SprayPlanError as exc:
         return Candidate(name, raster, path, None, None, f"refused: {exc}", exc)
     coverage = raster_coverage(part.whole if isinstance(part, Assembly) else part, path, brush)
@@ -254,7 +264,7 @@ def _try(
     sm = program.summary()
     outcome = (
         f"cycle {sm.cycle_time:.2f} s, {100 * sm.gun_on_at_speed:.1f} % at speed, "
-        f"coverage {100 * coverage.share:.1f} %"
+        f"coverage {100 * coverage.share:.1f} %{note}"
     )
     if violation is not None:
         outcome = f"breaks a limit: {violation}"
@@ -267,7 +277,6 @@ def plan_tool_path(
     raster: Raster,
     plan: Callable[[RasterPath], Program],
     required: float,
-    layout: Callable[[Raster], tuple[Brush, Raster]] | None = None,
 ) -> ToolPath:
     """Lay the strokes and plan the program, choosing the direction when ``auto``.
 
@@ -278,9 +287,6 @@ def plan_tool_path(
         raster: the job's raster (``direction`` may be ``auto``).
         plan: plans the whole program over a raster path (the job's robot and limits).
         required: ``part.coverage``, the share a candidate must reach to be preferred.
-        layout: the brush and raster a candidate direction is laid with (its pitch and outer
-            strokes, :meth:`~.job.Job.for_direction`); ``brush`` and the candidate itself if
-            ``None``.
 
     Returns:
         The chosen candidate and all those tried.
@@ -294,7 +300,7 @@ def plan_tool_path(
     whole = part.whole if isinstance(part, Assembly) else part
 
     def attempt(r: Raster) -> Candidate:
-        return _try(part, *((brush, r) if layout is None else layout(r)), plan)
+        return _try(part, brush, r, plan)
 
     if not auto:
         first = _try(part, brush, raster, plan)
