@@ -30,7 +30,7 @@ compare: $(STAMP)  ## every method side by side, HTML report in out/report
 	$(BIN)/sprayplan compare scenarios/paper_experiment.yaml --report out/report
 
 test: $(STAMP)  ## the whole test suite, on as many workers as cores (pytest-xdist)
-	$(BIN)/python -m pytest -q -n auto --dist loadfile
+	$(BIN)/python -m pytest -q -n auto --dist loadfile --durations=10
 
 fuzz: $(STAMP)  ## 5,000 random paths (worst ratio per limit), every generated part, the slow tests
 	SPRAYPLAN_FUZZ_EXAMPLES=5000 $(BIN)/python -m pytest -q -s tests/planning/test_property.py
