@@ -10,10 +10,10 @@ EXTRAS := .[test,bench,dask]
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
 
-# uv (from PyPI) installs the same packages about 3x faster than pip (23 s against 62 s on a
-# fresh 2-core machine); pip does it where uv cannot
+# uv (from PyPI) installs the same packages about 2x faster than pip (with their bytecode, which
+# pip compiles too: every test subprocess imports them); pip does it where uv cannot
 $(STAMP): pyproject.toml | $(BIN)/python
-	( $(BIN)/python -m pip install --quiet uv && $(BIN)/uv pip install --quiet --python $(BIN)/python -e '$(EXTRAS)' ) \
+	( $(BIN)/python -m pip install --quiet uv && $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e '$(EXTRAS)' ) \
 		|| $(BIN)/python -m pip install --quiet -e '$(EXTRAS)'
 	$(BIN)/python -m sprayplan.warmup  # compile the kernels now, not in a user's run
 	touch $(STAMP)
