@@ -252,6 +252,8 @@ def _try(
         # the turn rate continued off the part turns the gun further on a long stretch (a
         # spec's run-on): where that leaves reach or a limit, the rate faded within the run-ons
         faded = lay_raster(part, brush, raster, continue_turn_rate=False)
+        if np.array_equal(faded.rotations.as_quat(), path.rotations.as_quat()):
+            return Candidate(name, raster, path, None, None, f"refused: {exc}", exc)  # a panel
         try:
             program = plan(faded)
         except SprayPlanError:
