@@ -15,6 +15,7 @@ $(BIN)/python:
 $(STAMP): pyproject.toml | $(BIN)/python
 	( $(BIN)/python -m pip install --quiet uv && $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e '$(EXTRAS)' ) \
 		|| $(BIN)/python -m pip install --quiet -e '$(EXTRAS)'
+	$(BIN)/python -m compileall -q src >/dev/null  # sprayplan's own bytecode (an editable install)
 	$(BIN)/python -m sprayplan.warmup  # compile the kernels now, not in a user's run
 	touch $(STAMP)
 
@@ -30,6 +31,7 @@ compare: $(STAMP)  ## every method side by side, HTML report in out/report
 	$(BIN)/sprayplan compare scenarios/paper_experiment.yaml --report out/report
 
 test: $(STAMP)  ## the whole test suite, on as many workers as cores (pytest-xdist)
+	$(BIN)/python -m compileall -q src >/dev/null  # bytecode for the tests' many subprocesses
 	$(BIN)/python -m pytest -q -n auto --dist loadfile --durations=10
 
 fuzz: $(STAMP)  ## 5,000 random paths (worst ratio per limit), every generated part, the slow tests
