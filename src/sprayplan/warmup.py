@@ -10,7 +10,7 @@ Run it once per installation (again after upgrading numba or sprayplan).
 The two kernel modules share no function, so they compile in two processes at once: a child
 (``--ik-only``) compiles the IK kernel while this process compiles the stage kernels' load
 check, then the plans load the IK kernel from the cache the child filled (a 2-core machine:
-61 s instead of 85 s from an empty cache). Where the child fails, the plans compile the IK
+61-74 s instead of 85-93 s from an empty cache). Where the child fails, the plans compile the IK
 kernel here: slower, the same cache.
 """
 

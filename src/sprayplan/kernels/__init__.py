@@ -9,7 +9,7 @@ The contract, in three lines:
 
 1. Same input, same installation: the same bytes (serial, pool or Dask).
 2. Kernels vs NumPy, any machine or BLAS: within 1e-9 rad, 1e-9 s, 1e-6 relative; same verdicts.
-3. No compile in a user's run: ``python -m sprayplan.warmup`` builds them (93 s cold, 2 s warm).
+3. No compile in a user's run: ``python -m sprayplan.warmup`` builds them (61-74 s cold, 3 s warm).
 
 Bit for bit only where the project fixes the order (the arc length's Gauss sums); without the
 warm-up's stamp AUTO runs NumPy and pinocchio.

@@ -16,7 +16,7 @@ No compile inside a user's run: the kernels are compiled at install time by
 ``python -m sprayplan.warmup`` (``make`` runs it), which fills numba's cache and writes
 a stamp beside it (numba's version and a hash of the kernel sources, :func:`ready`). AUTO uses
 the kernels only where that stamp matches; a process without it runs NumPy and never blocks
-on a compile (the warm-up takes 93 s from an empty cache on a 2-core machine, 2 s with it
+on a compile (the warm-up takes 61-74 s from an empty cache on a 2-core machine, 3 s with it
 filled). ``sprayplan --version`` says whether they are in use and why.
 
 The IK's backend setting (:class:`sprayplan.kinematics.ik.IKBackend`, ``settings.ik.backend``)

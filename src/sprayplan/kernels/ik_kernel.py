@@ -4,7 +4,7 @@
 ``import sprayplan`` does not import numba. What the first use costs a process (2-core
 machine): numba's import (0.1 s) and loading the compiled functions from numba's cache
 (0.17 s, most of it numba's own start-up). They are compiled at install time by
-``python -m sprayplan.warmup`` (with the stage kernels, 93 s on an empty cache), cached in
+``python -m sprayplan.warmup`` (beside the stage kernels, 61-74 s on an empty cache), cached in
 ``__pycache__`` beside this file or numba's user-wide cache; where neither is writable,
 :data:`CACHED`, AUTO never loads them.
 
