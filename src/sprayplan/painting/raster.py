@@ -229,7 +229,7 @@ def _turn(a: Stroke, b: Stroke, step: float, index: int) -> tuple[np.ndarray, Ro
     t_mid = np.interp(s[mid] - run_out, table_s, table_t)
     points[mid] = _hermite(t_mid, q0, m * t0, m * t1, q1)
     x = s / total
-    weight = 10 * x**3 - 15 * x**4 + 6 * x**5  # orientation: C2 smoothstep slerp
+    weight = _smoothstep(x)  # orientation: C2 smoothstep slerp
     ends = Rotation.concatenate([a.rotations[-1], b.rotations[0]])
     return points, Slerp([0.0, 1.0], ends)(weight)
 

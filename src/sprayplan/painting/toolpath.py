@@ -300,16 +300,14 @@ def plan_tool_path(
     """
     auto = raster.direction is Direction.AUTO
     whole = part.whole if isinstance(part, Assembly) else part
-
-    def attempt(r: Raster) -> Candidate:
-        return _try(part, brush, r, plan)
-
     if not auto:
         first = _try(part, brush, raster, plan)
         if first.program is not None:
             return ToolPath(first, (first,), False, required)
         others = [
-            attempt(r) for r in candidate_rasters(whole, raster) if _name(r.direction) != first.name
+            _try(part, brush, r, plan)
+            for r in candidate_rasters(whole, raster)
+            if _name(r.direction) != first.name
         ]
         works = [c for c in others if c.program is not None and c.program.violation() is None]
         if not works:
@@ -321,7 +319,7 @@ def plan_tool_path(
             first.name,
             f"{first.outcome}; raster.direction {works[0].name} plans ({hint})",
         ) from first.error
-    tried = [attempt(r) for r in candidate_rasters(whole, raster)]
+    tried = [_try(part, brush, r, plan) for r in candidate_rasters(whole, raster)]
     ok = [c for c in tried if c.program is not None and c.program.violation() is None]
     if not ok and len(tried) == 1 and tried[0].error is not None:
         raise tried[0].error
