@@ -1321,6 +1321,31 @@ def test_cli_refuses_a_report_folder_holding_the_scenario(stroke_scenario, tmp_p
     assert snapshot(tmp_path) == before  # the scenario kept, no temporary folder left
 
 
+@pytest.mark.parametrize("command", ["paint", "film"])
+def test_cli_refuses_a_report_folder_holding_its_input_before_any_work(command, tmp_path, capsys):
+    """The input in the report folder is named at once: no plan, no film, no --out written."""
+    folder = tmp_path / "work"
+    folder.mkdir()
+    job = folder / "panel.yaml"
+    job.write_text((Path(__file__).parents[1] / "jobs" / "panel.yaml").read_text())
+    trajectory = folder / "panel.csv"
+    trajectory.write_text("not read: the report folder is refused first\n")
+    args = (
+        ["paint", str(job), "--out", str(tmp_path / "out.csv")]
+        if command == "paint"
+        else ["film", str(trajectory), str(job)]
+    )
+    before = snapshot(tmp_path)
+
+    code = main([*args, "--report", str(folder), "--quiet"])
+
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    held = "panel.yaml" if command == "paint" else "panel.csv, panel.yaml"
+    assert f"holds files that are not part of this output ({held})" in err[0]
+    assert snapshot(tmp_path) == before  # nothing written, the inputs kept
+
+
 @pytest.mark.parametrize("exc", [KeyboardInterrupt, OSError(28, "No space left on device")])
 def test_interrupted_report_keeps_the_old_one_whole(tmp_path, exc):
     """Was: a folder with a mix of old and new pictures."""

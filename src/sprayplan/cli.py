@@ -40,6 +40,7 @@ from .export import (
     FORMATS,
     STDOUT,
     check_output_path,
+    check_report_folder,
     format_for,
     read_csv,
     write_output,
@@ -336,10 +337,7 @@ def _cmd_compare(args: argparse.Namespace, progress: _Progress | None) -> int:
     from .painting.job import is_job_file, load_job
 
     report = Path(args.report)
-    if not args.report.strip():
-        raise OutputError("report folder is empty; give a folder name")
-    if report.exists() and not report.is_dir():
-        raise OutputError(f"report directory {report} is a file")
+    check_report_folder(args.report, [args.scenario])
     if is_job_file(args.scenario):
         job_result = compare_job(load_job(args.scenario), progress)
         if progress is not None:
@@ -417,6 +415,8 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
     from .painting.paint import paint
 
     outputs = _outputs(args, [args.job])
+    if args.report is not None:
+        check_report_folder(args.report, [args.job])
     fmt = _format(args, outputs.get("out"))
     if args.map is not None and args.no_film:
         raise OutputError("--map needs the film; drop --no-film")
@@ -474,6 +474,8 @@ def _cmd_film(args: argparse.Namespace, progress: _Progress | None) -> int:
     from .painting.paint import film_for_job
 
     outputs = _outputs(args, [args.trajectory, args.job])
+    if args.report is not None:
+        check_report_folder(args.report, [args.trajectory, args.job])
     job = load_job(args.job)
     if args.build_rate is not None:
         import dataclasses

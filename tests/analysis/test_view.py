@@ -71,6 +71,17 @@ def motion(robot):
 
 
 @pytest.fixture(scope="module")
+def sweep(robot):
+    """Every joint at constant speed over 2 s at 4 ms: (t, q, gun). The robot moves from the
+    first frame on (the cosine sweep hardly moves in its first 15 frames)."""
+    t = np.arange(0.0, 2.0 + 1e-9, 0.004)
+    amplitude = np.radians([40.0, 20.0, 25.0, 60.0, 50.0, 90.0])
+    q = robot.home + amplitude * (t / t[-1])[:, None]
+    gun = ((t > 0.3) & (t < 1.7)).astype(int)
+    return t, q, gun
+
+
+@pytest.fixture(scope="module")
 def panel():
     """A 1.2 m x 0.8 m panel in front of the robot and a film thickness per vertex [µm]."""
     import trimesh
@@ -357,16 +368,16 @@ def _pixels(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
 
 
-def test_the_view_plays_in_chromium(robot, motion, panel, tmp_path):
+def test_the_view_plays_in_chromium(robot, sweep, panel, tmp_path):
     if not CHROMIUM.exists():
         pytest.skip(f"CHROMIUM NOT INSTALLED: browser tests did not run ({CHROMIUM} missing)")
     sync_api = pytest.importorskip(
         "playwright.sync_api", reason="PLAYWRIGHT NOT INSTALLED: browser tests did not run"
     )
-    t, q, gun = motion
+    t, q, gun = sweep
     mesh, film = panel
     html = write_view(robot, t, q, tmp_path / "view.html", gun=gun, part=mesh, film=film,
-                      title="painter6: cosine sweep of every joint")  # fmt: skip
+                      title="painter6: a sweep of every joint")  # fmt: skip
     problems: list[str] = []
     requests: list[str] = []
 
@@ -418,10 +429,24 @@ def test_the_view_plays_in_chromium(robot, motion, panel, tmp_path):
             pose0 = page.evaluate("window.sprayplanView.robotPose()")
             assert np.max(np.abs(np.subtract(pose0["tcp"], robot.fk_positions(q[0])[0]))) < 1e-9
 
-            # play: the robot moves; pause: it stops
-            page.locator(".updatemenu-button", has_text="Play").click()
+            # play: the robot moves; pause: it stops. The buttons are clicked where they are
+            # drawn, as a person would: a locator's click waits for the page to be still, and
+            # while it plays software WebGL redraws it for 0.35 s a frame (5 s per click)
+            play, pause, rail = (
+                page.locator(sel, has_text=text).bounding_box()
+                for sel, text in (
+                    (".updatemenu-button", "Play"),
+                    (".updatemenu-button", "Pause"),
+                    (".slider-rail-rect", ""),
+                )
+            )
+
+            def click(box: dict, at: float = 0.5) -> None:
+                page.mouse.click(box["x"] + at * box["width"], box["y"] + box["height"] / 2)
+
+            click(play)
             page.wait_for_function("window.sprayplanView.currentFrame() >= 5", timeout=15_000)
-            page.locator(".updatemenu-button", has_text="Pause").click()
+            click(pause)
             page.wait_for_timeout(300)
             k1 = page.evaluate("window.sprayplanView.currentFrame()")
             pose1 = page.evaluate("window.sprayplanView.robotPose()")
@@ -436,10 +461,9 @@ def test_the_view_plays_in_chromium(robot, motion, panel, tmp_path):
             assert np.any(np.abs(_pixels(shot1) - px) > 30, axis=2).sum() > 200
 
             # the slider, clicked at 3/4 of its rail while playing: shows that frame and stops
-            page.locator(".updatemenu-button", has_text="Play").click()
+            click(play)
             page.wait_for_function(f"window.sprayplanView.currentFrame() > {k1}")
-            rail = page.locator(".slider-rail-rect").bounding_box()
-            page.mouse.click(rail["x"] + 0.75 * rail["width"], rail["y"] + rail["height"] / 2)
+            click(rail, at=0.75)
             page.wait_for_function(
                 f"window.sprayplanView.currentFrame() > {n_frames // 2}", timeout=10_000
             )

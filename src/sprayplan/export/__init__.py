@@ -4,7 +4,7 @@
 ROS 2 JointTrajectory as JSON or YAML, a ROS 2 bag (MCAP) or a NumPy ``.npz``.
 """
 
-from .atomic import STDOUT, check_output_path, write_output
+from .atomic import STDOUT, check_output_path, check_report_folder, write_output
 from .bag import GUN_TOPIC, TRAJECTORY_TOPIC, write_bag
 from .csv import csv_header, read_csv, write_csv
 from .formats import FORMATS, format_for, write_trajectory
@@ -14,6 +14,7 @@ from .ros import trajectory_document, trajectory_message, write_json, write_yaml
 __all__ = [
     "STDOUT",
     "check_output_path",
+    "check_report_folder",
     "write_output",
     "csv_header",
     "read_csv",

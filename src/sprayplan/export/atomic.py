@@ -33,6 +33,7 @@ from ..errors import OutputError
 __all__ = [
     "STDOUT",
     "check_output_path",
+    "check_report_folder",
     "write_output",
     "write_directory",
     "fsync_directory",
@@ -139,6 +140,41 @@ def check_output_path(
     os.close(fd)
     tmp.unlink(missing_ok=True)
     return target
+
+
+def check_report_folder(
+    path: str | os.PathLike[str], inputs: Iterable[str | os.PathLike[str]] = ()
+) -> None:
+    """Refuse, before any work is done, a report folder that holds one of the ``inputs``.
+
+    :func:`write_directory` refuses such a folder too, but only once the report is made
+    (it compares the folder with the new report's files); this check names the input at
+    once, with the same message.
+
+    Raises:
+        OutputError: ``path`` is empty or a file, or an existing folder holding one of
+            ``inputs`` (also through a symlink).
+    """
+    text = os.fspath(path)
+    if not text.strip():
+        raise OutputError("report folder is empty; give a folder name")
+    folder = Path(os.path.realpath(text))
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"report folder {text} is a file")
+    if not folder.is_dir():
+        return
+    held = sorted(
+        {
+            Path(os.path.realpath(source)).relative_to(folder).parts[0]
+            for source in inputs
+            if folder in Path(os.path.realpath(source)).parents
+        }
+    )
+    if held:
+        raise OutputError(
+            f"folder {text} holds files that are not part of this output "
+            f"({', '.join(held)}); give a new or empty folder"
+        )
 
 
 def write_output(path: str | os.PathLike[str], write: Callable[[BinaryIO], None]) -> Path:
