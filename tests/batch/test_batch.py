@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import io
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -311,9 +312,19 @@ def check_written_once(tmp_path: Path, result) -> None:
     assert len((out / SUMMARY_FILE).read_text().splitlines()) == len(result.tasks) + 1
 
 
-def test_pool_worker_killed_mid_batch_is_retried_once(tmp_path):
+@pytest.fixture(scope="module")
+def preloaded():
+    """A forkserver with sprayplan and this module imported: its workers start in 0.1 s
+    where spawned ones import for 2-3 s, and the tests below start five each. (Losing a
+    worker is the same either way; the spawn default is tested by the CLI's batches.)"""
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["sprayplan.batch", "sprayplan.cli", __name__])
+    return ctx
+
+
+def test_pool_worker_killed_mid_batch_is_retried_once(tmp_path, preloaded):
     tasks = stroke_batch(tmp_path)
-    with PoolExecutor(2) as pool:
+    with PoolExecutor(2, context=preloaded) as pool:
         result = run_batch(tasks, pool, runner=kill_once)
         assert pool.restarts == 1
     assert not result.failed
@@ -326,9 +337,9 @@ def test_pool_worker_killed_mid_batch_is_retried_once(tmp_path):
     assert folder_bytes(serial) == folder_bytes(tmp_path / "out")
 
 
-def test_pool_worker_killed_twice_is_reported(tmp_path):
+def test_pool_worker_killed_twice_is_reported(tmp_path, preloaded):
     tasks = stroke_batch(tmp_path, n=3, special=("victim", "buggy"))
-    with PoolExecutor(2) as pool:
+    with PoolExecutor(2, context=preloaded) as pool:
         result = run_batch(tasks, pool, runner=kill_always)
     assert [r.name for r in result.failed] == ["buggy", "victim"]
     assert "worker error (RuntimeError): a bug in the runner" in result.failed[0].error
