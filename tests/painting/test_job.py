@@ -164,6 +164,20 @@ def test_door_job_mesh_part(door: Job):
     assert door.brush.fan_width == 0.25 and door.raster.overspray == 0.10
 
 
+def test_an_auto_job_lays_its_first_candidate_once(tmp_path):
+    """Loading lays the strokes (to refuse a bad raster before planning); ``auto`` tries the
+    horizontal raster first, and gets the strokes laid at load time, not a second copy."""
+    from sprayplan.painting.raster import lay_raster
+    from sprayplan.painting.toolpath import candidate_rasters
+
+    data = door_job({"mesh": str(DOOR_STL)})
+    data["raster"]["direction"] = "auto"
+    job = load_job(write(tmp_path, data))
+    first = candidate_rasters(job.part, job.raster)[0]
+    assert first.direction is Direction.HORIZONTAL and job.raster.direction is Direction.AUTO
+    assert lay_raster(job.part, job.brush, first) is job.raster_path()
+
+
 # ---------------------------------------------------------------------- defaults and units
 def test_defaults_of_the_optional_blocks(tmp_path):
     job = load_job(write(tmp_path, MINIMAL))

@@ -59,7 +59,7 @@ from .pitch import StrokeLayout, edge_extension, plan_layout, speed_for_thicknes
 from .program import Approach, GunTiming
 from .raster import RasterPath, lay_raster
 from .spec import Spec
-from .strokes import Assembly, Brush, Raster, across_extent
+from .strokes import Assembly, Brush, Direction, Raster, across_extent
 
 __all__ = ["Job", "FilmGrid", "load_job", "is_job_file"]
 
@@ -175,9 +175,13 @@ class Job:
         return dataclasses.replace(self.limits, speed=self.paint_speed)
 
     def raster_path(self) -> RasterPath:
-        """The joined strokes over the part."""
+        """The joined strokes over the part (``auto``: the horizontal raster, which the tool
+        path tries first: named so, :func:`lay_raster`'s cache hands it the same strokes)."""
         part = self.part if self.surfaces is None else self.surfaces
-        return lay_raster(part, self.brush, self.raster)
+        raster = self.raster
+        if raster.direction is Direction.AUTO:
+            raster = dataclasses.replace(raster, direction=Direction.HORIZONTAL)
+        return lay_raster(part, self.brush, raster)
 
 
 def is_job_file(path: str | os.PathLike[str]) -> bool:
