@@ -397,6 +397,12 @@ def test_mesh_surface_grid_unrolls_the_cylinder():
     inner = part.surface_grid(0.02, margin=0.1)
     assert len(inner) < len(grid)
     assert np.abs(inner.uv[:, 1]).max() <= 0.3 + 1e-9 and np.abs(inner.uv[:, 0]).max() <= 0.5
+    # kept with the part, read-only: the candidate rasters' coverage shares one grid
+    assert part.surface_grid(0.02) is grid and part.surface_grid(0.02, margin=0.1) is inner
+    with pytest.raises(ValueError, match="read-only"):
+        grid.points[0, 0] = 0.0
+    fresh = MeshPart(cylinder_patch()).surface_grid(0.02)
+    np.testing.assert_array_equal(fresh.points, grid.points)
 
 
 def test_door_file(brush):

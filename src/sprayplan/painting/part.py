@@ -442,6 +442,9 @@ class MeshPart:
     def surface_grid(self, spacing: float, margin: float = 0.0) -> SurfaceGrid:
         """Points on the painted faces, one per cell of a lattice in the principal plane.
 
+        Computed once per ``(spacing, margin)`` and kept with the part (its arrays
+        read-only): every candidate raster's coverage is measured on the same grid.
+
         Each cell centre of a square lattice in the principal plane (``right``, ``up``) is
         projected along ``-normal`` onto the painted faces (onto the one nearest the painter
         where several overlap); cells that miss the part are left out. A point stands for the
@@ -465,6 +468,15 @@ class MeshPart:
             ScenarioError: ``film.spacing`` <= 0, ``film.margin`` < 0 or leaving nothing.
         """
         spacing, margin = _check_grid_args(spacing, margin)
+        grids = self.__dict__.setdefault("_grids", {})  # frozen: set beside the fields
+        if (spacing, margin) not in grids:
+            grid = self._surface_grid(spacing, margin)
+            for a in (grid.points, grid.normals, grid.weights, grid.uv, grid.mask):
+                a.flags.writeable = False
+            grids[spacing, margin] = grid
+        return grids[spacing, margin]
+
+    def _surface_grid(self, spacing: float, margin: float) -> SurfaceGrid:
         fm = self.facing_mesh
         center, normal, up, right = self._plane
         rel = fm.vertices - center
