@@ -251,6 +251,30 @@ def test_unreachable_waypoint_cause_is_reach(unreachable):
     assert e.joint is None
 
 
+@pytest.mark.parametrize("distance", [2.0, 6.0])
+def test_a_first_pose_beyond_the_link_lengths_tries_no_other_seed(painter, monkeypatch, distance):
+    """Other seeds are tried for a first pose the given seed misses, unless no configuration
+    reaches it (beyond the sum of the link lengths): then the first attempt is the answer."""
+    from sprayplan.kinematics import ik
+    from sprayplan.kinematics.reach import reach_bound
+
+    assert 2.0 < reach_bound(painter) < 6.0
+    attempts = []
+    solve = ik._Solver.solve
+    monkeypatch.setattr(
+        ik._Solver, "solve", lambda self, q0, *a: attempts.append(q0) or solve(self, q0, *a)
+    )
+    solver = ik._Solver(painter, IKSettings(), painter.home)
+    R = Rotation.from_euler("y", 90, degrees=True).as_matrix()
+    # the given seed: a configuration far from any solution, so that its Newton fails
+    q, e, _, ok = solver.solve_first(painter.home + 3.0, np.array([distance, 0.0, 1.0]), R)
+    if distance > reach_bound(painter):
+        assert not ok and len(attempts) == 1 and np.linalg.norm(e[:3]) > 1.0
+    else:
+        assert ok and len(attempts) > 1  # found from another seed
+        assert _pose_error(painter, q, np.array([distance, 0.0, 1.0]), R)[0] < 1e-6
+
+
 def test_pose_beyond_a_joint_limit_names_the_joint(painter, tmp_path):
     limit = np.radians(5.0)
     narrow = _robot_with_limits(tmp_path, {"joint_1": (-limit, limit)}, "painter6_narrow")

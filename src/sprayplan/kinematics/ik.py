@@ -483,11 +483,17 @@ class _Solver:
 
         The other seeds are a fixed (deterministic) set of configurations spread over the
         joint ranges; among the solutions within the limits the one closest to ``q0`` wins.
+        None is tried for a target beyond :func:`~.reach.reach_bound` (no configuration
+        gets there: 24 restarts of 300 iterations, 1.5 s, would only confirm it).
         """
+        from .reach import reach_bound  # reach solves poses with this module
+
         budget = 10 * self.settings.max_iterations
         q, e, it, ok = self.solve(q0, p_t, R_t, budget)
         if ok and self.robot.within_limits(q).all():
             return self.settle(q, e, p_t, R_t, it)
+        if float(np.linalg.norm(p_t)) > reach_bound(self.robot):
+            return q, e, it, False
         lo = np.where(np.isfinite(self.robot.q_lower), self.robot.q_lower, -np.pi)
         hi = np.where(np.isfinite(self.robot.q_upper), self.robot.q_upper, np.pi)
         seeds = np.random.default_rng(0).uniform(lo, hi, size=(_RESTARTS, len(lo)))
