@@ -53,7 +53,7 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import IKError, ScenarioError
 from .path import CartesianPath, PathSamples
-from .robot import Robot
+from .robot import Robot, reach_bound
 
 _RESTARTS = 24  # seeds tried for the first sample when the given one fails
 _SETTLE_STEPS = 100  # null-space steps that settle a redundant robot's first sample
@@ -483,11 +483,9 @@ class _Solver:
 
         The other seeds are a fixed (deterministic) set of configurations spread over the
         joint ranges; among the solutions within the limits the one closest to ``q0`` wins.
-        None is tried for a target beyond :func:`~.reach.reach_bound` (no configuration
+        None is tried for a target beyond :func:`~.robot.reach_bound` (no configuration
         gets there: 24 restarts of 300 iterations, 1.5 s, would only confirm it).
         """
-        from .reach import reach_bound  # reach solves poses with this module
-
         budget = 10 * self.settings.max_iterations
         q, e, it, ok = self.solve(q0, p_t, R_t, budget)
         if ok and self.robot.within_limits(q).all():

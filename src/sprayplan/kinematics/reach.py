@@ -29,7 +29,7 @@ import pinocchio as pin
 from ..errors import IKError
 from .ik import IKSettings, solve_pose
 from .path import CartesianPath
-from .robot import Robot
+from .robot import Robot, reach_bound
 
 __all__ = [
     "Reach",
@@ -95,27 +95,6 @@ class WaypointUnreachable(IKError):
         self.reason = reason
         where = f" (s = {arc_length:.4f} m)" if np.isfinite(arc_length) else ""
         self.args = (f"waypoint {waypoint_index}{where} {reason}",)
-
-
-def reach_bound(robot: Robot) -> float:
-    """The sum of the link lengths from the base to the TCP [m]: no configuration gets farther.
-
-    Revolute joints add the length of the placement before them; a prismatic joint also adds
-    its largest travel (``inf`` when unbounded).
-    """
-    model = robot.model
-    frame = model.frames[robot.tcp_frame_id]
-    total = float(np.linalg.norm(frame.placement.translation))
-    joint = frame.parentJoint
-    while joint > 0:
-        total += float(np.linalg.norm(model.jointPlacements[joint].translation))
-        jm = model.joints[joint]
-        if jm.shortname().startswith(("JointModelP", "JointModelTranslation")):
-            lo = model.lowerPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
-            hi = model.upperPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
-            total += float(np.max(np.maximum(np.abs(lo), np.abs(hi))))
-        joint = model.parents[joint]
-    return total
 
 
 def robot_reach(robot: Robot) -> Reach:

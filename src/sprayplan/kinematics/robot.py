@@ -35,7 +35,7 @@ import pinocchio as pin
 from ..errors import RobotError
 from .robots import builtin_entry, urdf_path
 
-__all__ = ["MimicJoint", "Robot", "SerialChain", "TCP_FRAME_NAME", "MIN_JOINTS"]
+__all__ = ["MimicJoint", "Robot", "SerialChain", "TCP_FRAME_NAME", "MIN_JOINTS", "reach_bound"]
 
 #: Name of the frame sprayplan adds at the tool tip (tcp_frame composed with the tool offset).
 TCP_FRAME_NAME = "sprayplan_tcp"
@@ -758,3 +758,24 @@ def _urdf_root(urdf: Path) -> ET.Element:
     if root.tag != "robot":
         raise RobotError(f"cannot read URDF {urdf}: its root element is <{root.tag}>, not <robot>")
     return root
+
+
+def reach_bound(robot: Robot) -> float:
+    """The sum of the link lengths from the base to the TCP [m]: no configuration gets farther.
+
+    Revolute joints add the length of the placement before them; a prismatic joint also adds
+    its largest travel (``inf`` when unbounded).
+    """
+    model = robot.model
+    frame = model.frames[robot.tcp_frame_id]
+    total = float(np.linalg.norm(frame.placement.translation))
+    joint = frame.parentJoint
+    while joint > 0:
+        total += float(np.linalg.norm(model.jointPlacements[joint].translation))
+        jm = model.joints[joint]
+        if jm.shortname().startswith(("JointModelP", "JointModelTranslation")):
+            lo = model.lowerPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+            hi = model.upperPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+            total += float(np.max(np.maximum(np.abs(lo), np.abs(hi))))
+        joint = model.parents[joint]
+    return total

@@ -175,8 +175,11 @@ class Job:
         return dataclasses.replace(self.limits, speed=self.paint_speed)
 
     def raster_path(self) -> RasterPath:
-        """The joined strokes over the part (``auto``: the horizontal raster, which the tool
-        path tries first: named so, :func:`lay_raster`'s cache hands it the same strokes)."""
+        """The joined strokes over the part.
+
+        For ``auto``, the horizontal raster: the tool path tries it first, and named so,
+        :func:`lay_raster`'s cache hands it these strokes instead of laying them again.
+        """
         part = self.part if self.surfaces is None else self.surfaces
         raster = self.raster
         if raster.direction is Direction.AUTO:
