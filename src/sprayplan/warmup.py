@@ -46,6 +46,9 @@ def compile_ik() -> None:
     settings = IKSettings(backend=IKBackend.COMPILED)
     joint_path = solve_path(robot, path, path.sample(0.01), None, settings)
     refine_joint_path(robot, path, joint_path, settings=settings)
+    from .kernels import ik_kernel  # its public log3, which the path IK inlines instead
+
+    ik_kernel.log3(np.stack([np.eye(3)] * 2), np.empty((2, 3)))
 
 
 def main(argv: list[str] | None = None) -> int:

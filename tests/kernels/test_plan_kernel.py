@@ -417,6 +417,30 @@ def test_trajectory_check_is_numpys(paper, jerk, positions):
         assert_close(*numpy_and_compiled(tr.check, limits))
 
 
+def test_the_check_has_one_compiled_signature_whatever_the_arrays(paper):
+    """Numba compiles one function per combination of read-only and writable arguments: the
+    check passes one kind (the warm-up builds it), or limits without jerk or positions, or a
+    trajectory of read-only arrays, would compile inside a user's run (a fresh clone's suite
+    compiled 7 such variants of the check: 9 s)."""
+    scenario, result = paper
+    traj = result.trajectory
+    frozen = [a.copy() for a in (traj.q, traj.qd, traj.qdd, traj.qddd)]
+    for a in frozen:
+        a.flags.writeable = False
+    mine = dataclasses.replace(traj, q=frozen[0], qd=frozen[1], qdd=frozen[2], qddd=frozen[3])
+    seen = set()
+    with compiled.use(IKBackend.COMPILED):
+        for tr in (traj, mine):
+            for jerk in (False, True):
+                for positions in (False, True):
+                    limits = _limits(scenario.robot, jerk)
+                    if not positions:
+                        limits = dataclasses.replace(limits, joint_lower=None, joint_upper=None)
+                    tr.check(limits)
+                    seen |= set(plan_kernel.check.signatures)
+    assert len(seen) == 1, seen
+
+
 def test_finite_differences_are_numpys(paper):
     _, result = paper
     for q in (result.trajectory.q, result.trajectory.q[:4], result.joint_path.q):

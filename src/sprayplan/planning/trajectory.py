@@ -47,6 +47,17 @@ def finite_differences(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     return qd, qdd, qddd
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only float64 copy of ``a``: the limits' own kind of array.
+
+    Whatever a caller's ``Limits`` holds, the compiled check then has one signature (numba
+    compiles one per combination of writable and read-only arguments; the warm-up builds
+    this one).
+    """
+    out = np.array(a, dtype=float)
+    out.flags.writeable = False
+    return out
+
 @dataclass(frozen=True)
 class TrajectoryPoint:
     """The trajectory at one time.
@@ -290,15 +301,14 @@ class Trajectory:
         args = np.empty(4, dtype=np.int64)
         has_jerk = limits.joint_jerk is not None
         has_pos = limits.joint_lower is not None and limits.joint_upper is not None
-        none = np.empty(0)
         kernel.check(
-            *(np.ascontiguousarray(a, dtype=float) for a in (self.q, self.qd, self.qdd, self.qddd)),
+            *(np.require(a, float, ["C", "W"]) for a in (self.q, self.qd, self.qdd, self.qddd)),
             float(self.dt),
-            limits.joint_velocity,
-            limits.joint_acceleration,
-            limits.joint_jerk if has_jerk else none,
-            limits.joint_lower if has_pos else np.zeros(n),
-            limits.joint_upper if has_pos else np.zeros(n),
+            _read_only(limits.joint_velocity),
+            _read_only(limits.joint_acceleration),
+            _read_only(limits.joint_jerk if has_jerk else np.empty(0)),
+            _read_only(limits.joint_lower if has_pos else np.zeros(n)),
+            _read_only(limits.joint_upper if has_pos else np.zeros(n)),
             has_pos,
             vel,
             acc,
