@@ -84,12 +84,21 @@ def test_html_marks_broken_limits(comparison):
     assert "linear move at the set speed" in text
 
 
-def test_failed_method_is_shown_not_plotted(comparison, tmp_path):
+def test_failed_method_is_shown_not_plotted(comparison, tmp_path, monkeypatch):
     failed = MethodResult("toppra", None, error="PlanningError: no parameterization")
     results = tuple(failed if r.name == "toppra" else r for r in comparison.results)
-    broken = replace(comparison, results=results)
+    sens = comparison.sensitivity  # as run_compare makes it: no sweep against a failure
+    reductions = {k: v for k, v in sens.reductions.items() if k != "toppra"}
+    broken = replace(comparison, results=results, sensitivity=replace(sens, reductions=reductions))
+    drawn = []  # the figures as drawn, not rendered to PNG (the test below renders them)
+    monkeypatch.setattr(report, "_save", lambda fig, file: drawn.append(fig) or Path(file))
     page, _ = report.write_report(broken, tmp_path)
     assert "failed: PlanningError: no parameterization" in page.read_text(encoding="utf-8")
+    assert len(drawn) == len(report.FIGURES)
+    labels = [ln.get_label() for fig in drawn for ax in fig.axes for ln in ax.get_lines()]
+    others = [r.label for r in results if r.ok]
+    assert all(any(o in lab for lab in labels) for o in others)  # the others are drawn
+    assert not any(failed.label in lab for lab in labels), failed.label
 
 
 def test_html_has_the_motor_side(comparison):
