@@ -219,7 +219,9 @@ def test_a_batch_refuses_the_colliding_job_and_writes_the_others(tmp_path, capsy
     fixture = {"box": {"center": [1.8, 1.32, 1.55], "size": [0.06, 0.06, 0.06]}, "name": "fixture"}
     bad = _with_cell(tmp_path, "fixture", {"obstacles": [fixture]})
     out = tmp_path / "batch"
-    code = main(["batch", str(bad), str(JOBS / "panel.yaml"), "--out-dir", str(out), "--quiet"])
+    # in this process (the outcome is the executor's to pass on, tested in tests/batch)
+    args = ["batch", str(bad), str(JOBS / "panel.yaml"), "--out-dir", str(out), "--workers", "1"]
+    code = main([*args, "--quiet"])
     printed = capsys.readouterr().out
     assert code == 1
     assert not (out / "fixture.csv").exists() and (out / "panel.csv").exists()
