@@ -625,8 +625,10 @@ def test_auto_never_compiles_without_the_warm_ups_stamp(tmp_path):
 @pytest.mark.slow
 @pytest.mark.skipif(os.environ.get("SPRAYPLAN_SLOW") != "1", reason="slow: runs with make fuzz")
 def test_the_warm_up_fills_the_cache_so_that_a_job_compiles_nothing(tmp_path):
-    """The install step's warm-up (two processes) into an empty cache, then a paper plan and a
-    door job in a fresh process with every kernel forced: no dispatcher misses the cache."""
+    """The install step's warm-up (two processes) into an empty cache, then paper plans in a
+    fresh process with every kernel forced (as given, without position limits, and with a
+    quarter of the acceleration, which slows down and tightens): no dispatcher misses the
+    cache."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), PYTHONPATH=str(SRC))
     done = subprocess.run(
         [sys.executable, "-m", "sprayplan.warmup"], env=env, capture_output=True, text=True
@@ -646,7 +648,13 @@ def test_the_warm_up_fills_the_cache_so_that_a_job_compiles_nothing(tmp_path):
         assert compiled.ready()
         sc = load_scenario({str(PAPER)!r})
         st = dataclasses.replace(sc.settings, ik=IKSettings(backend=IKBackend.COMPILED))
-        plan(sc.robot, sc.path, sc.limits, st, sc.seed_q)
+        lim = sc.limits
+        for lim in (
+            lim,
+            dataclasses.replace(lim, joint_lower=None, joint_upper=None),
+            dataclasses.replace(lim, joint_acceleration=lim.joint_acceleration / 4),
+        ):
+            plan(sc.robot, sc.path, lim, st, sc.seed_q)
         from sprayplan.kernels import ik_kernel, plan_kernel
         misses, hits = [], 0
         for module in (ik_kernel, plan_kernel):
