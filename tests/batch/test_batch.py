@@ -315,8 +315,9 @@ def check_written_once(tmp_path: Path, result) -> None:
 @pytest.fixture(scope="module")
 def preloaded():
     """A forkserver with sprayplan and this module imported: its workers start in 0.1 s
-    where spawned ones import for 2-3 s, and the tests below start five each. (Losing a
-    worker is the same either way; the spawn default is tested by the CLI's batches.)"""
+    where spawned ones import for 2-3 s, and each test below starts its pool again after a
+    lost worker (7.1 + 7.5 s -> 2.7 + 1.0 s). Losing a worker is the same either way; the
+    spawn default is tested by the CLI's batches."""
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(["sprayplan.batch", "sprayplan.cli", __name__])
     return ctx
