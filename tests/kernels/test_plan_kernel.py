@@ -627,8 +627,8 @@ def test_auto_never_compiles_without_the_warm_ups_stamp(tmp_path):
 def test_the_warm_up_fills_the_cache_so_that_a_job_compiles_nothing(tmp_path):
     """The install step's warm-up (two processes) into an empty cache, then paper plans in a
     fresh process with every kernel forced (as given, without position limits, and with a
-    quarter of the acceleration, which slows down and tightens): no dispatcher misses the
-    cache."""
+    quarter of the acceleration, which slows down and tightens) and the door job painted to
+    its spec: no dispatcher misses the cache."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), PYTHONPATH=str(SRC))
     done = subprocess.run(
         [sys.executable, "-m", "sprayplan.warmup"], env=env, capture_output=True, text=True
@@ -655,6 +655,13 @@ def test_the_warm_up_fills_the_cache_so_that_a_job_compiles_nothing(tmp_path):
             dataclasses.replace(lim, joint_acceleration=lim.joint_acceleration / 4),
         ):
             plan(sc.robot, sc.path, lim, st, sc.seed_q)
+        # a paint job to its spec (layout, surface speed, film loop, clearance), every
+        # planner stage compiled
+        from sprayplan.painting.job import load_job
+        from sprayplan.painting.paint import paint
+        job = load_job({str(SRC.parent / "jobs" / "door.yaml")!r})
+        job = dataclasses.replace(job, settings=dataclasses.replace(job.settings, ik=st.ik))
+        paint(job)
         from sprayplan.kernels import ik_kernel, plan_kernel
         misses, hits = [], 0
         for module in (ik_kernel, plan_kernel):
