@@ -50,6 +50,9 @@ CHROMIUM_ARGS = [
     "--disable-quic",
     "--use-angle=swiftshader",  # software WebGL, the same on every machine
     "--enable-unsafe-swiftshader",  # allow SwiftShader for WebGL (Chromium >= 130)
+    # the page composited in software too: with software WebGL, GPU compositing only adds a
+    # round trip per frame (the test 14 -> 10 s alone, 24 -> 18 core-seconds)
+    "--disable-gpu-compositing",
 ]
 DOCS_PNG = Path(__file__).parents[2] / "docs" / "view.png"
 ORANGE = np.array([237, 115, 31])  # painter6_orange, 0.93 0.45 0.12
