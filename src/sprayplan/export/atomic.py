@@ -167,7 +167,7 @@ def check_report_folder(
         {
             Path(os.path.realpath(source)).relative_to(folder).parts[0]
             for source in inputs
-            if folder in Path(os.path.realpath(source)).parents
+            if os.path.isfile(source) and folder in Path(os.path.realpath(source)).parents
         }
     )
     if held:
