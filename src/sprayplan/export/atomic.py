@@ -156,11 +156,7 @@ def check_report_folder(
             ``inputs`` (also through a symlink).
     """
     text = os.fspath(path)
-    if not text.strip():
-        raise OutputError("report folder is empty; give a folder name")
-    folder = Path(os.path.realpath(text))
-    if folder.exists() and not folder.is_dir():
-        raise OutputError(f"report folder {text} is a file")
+    folder = _report_folder(text)
     if not folder.is_dir():
         return
     held = sorted(
@@ -175,6 +171,16 @@ def check_report_folder(
             f"folder {text} holds files that are not part of this output "
             f"({', '.join(held)}); give a new or empty folder"
         )
+
+
+def _report_folder(text: str) -> Path:
+    """The report folder ``text`` names, symlinks resolved; refused when empty or a file."""
+    if not text.strip():
+        raise OutputError("report folder is empty; give a folder name")
+    folder = Path(os.path.realpath(text))
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"report folder {text} is a file")
+    return folder
 
 
 def write_output(path: str | os.PathLike[str], write: Callable[[BinaryIO], None]) -> Path:
@@ -261,11 +267,7 @@ def write_directory(
             parents, holds files the new folder would not, or its parent cannot be written.
     """
     text = os.fspath(path)
-    if not text.strip():
-        raise OutputError("report folder is empty; give a folder name")
-    final = Path(os.path.realpath(text))
-    if final.exists() and not final.is_dir():
-        raise OutputError(f"report folder {text} is a file")
+    final = _report_folder(text)
     cwd = Path.cwd().resolve()
     if final == cwd or final in cwd.parents:
         raise OutputError(
