@@ -59,7 +59,7 @@ from .pitch import StrokeLayout, edge_extension, plan_layout, speed_for_thicknes
 from .program import Approach, GunTiming
 from .raster import RasterPath, lay_raster
 from .spec import Spec
-from .strokes import Assembly, Brush, Direction, Raster, across_extent
+from .strokes import Assembly, Brush, Raster, across_extent
 
 __all__ = ["Job", "FilmGrid", "load_job", "is_job_file"]
 
@@ -175,16 +175,9 @@ class Job:
         return dataclasses.replace(self.limits, speed=self.paint_speed)
 
     def raster_path(self) -> RasterPath:
-        """The joined strokes over the part.
-
-        For ``auto``, the horizontal raster: the tool path tries it first, and named so,
-        :func:`lay_raster`'s cache hands it these strokes instead of laying them again.
-        """
+        """The joined strokes over the part (``auto``: the horizontal raster's)."""
         part = self.part if self.surfaces is None else self.surfaces
-        raster = self.raster
-        if raster.direction is Direction.AUTO:
-            raster = dataclasses.replace(raster, direction=Direction.HORIZONTAL)
-        return lay_raster(part, self.brush, raster)
+        return lay_raster(part, self.brush, self.raster)
 
 
 def is_job_file(path: str | os.PathLike[str]) -> bool:

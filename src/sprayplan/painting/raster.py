@@ -16,6 +16,7 @@ within each run-on.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -24,7 +25,7 @@ from scipy.interpolate import make_interp_spline
 from scipy.spatial.transform import Rotation, RotationSpline, Slerp
 
 from ..errors import PathError
-from .strokes import _COUNT_TOL, Brush, Stroke, _frozen, part_strokes
+from .strokes import _COUNT_TOL, Brush, Direction, Stroke, _frozen, part_strokes
 
 __all__ = ["RasterPath", "join_strokes", "lay_raster", "TURN_TANGENT"]
 
@@ -294,8 +295,12 @@ def join_strokes(
         raise PathError("the joined path has two equal consecutive points")
     arc = np.concatenate([[0.0], np.cumsum(chords)])
     spans, run_on, reaches = [], [], []
-    for stroke, (first, last) in zip(strokes, bounds, strict=True):
-        scale = (arc[last] - arc[first]) / stroke.length  # 1 but for rounding on curves
+    # each stroke's arc length along the raster over its own: 1 but for rounding on curves
+    scales = [
+        (arc[last] - arc[first]) / stroke.length
+        for stroke, (first, last) in zip(strokes, bounds, strict=True)
+    ]
+    for stroke, (first, _), scale in zip(strokes, bounds, scales, strict=True):
         spans.append(
             [arc[first] + stroke.paint_start * scale, arc[first] + stroke.paint_end * scale]
         )
@@ -304,10 +309,8 @@ def join_strokes(
     quats = Rotation.concatenate(rotations).as_quat()
     for i in range(len(strokes) - 1 if continue_turn_rate else 0):  # off the part
         (first_a, last_a), (first_b, _) = bounds[i], bounds[i + 1]
-        scale_a = (arc[last_a] - arc[first_a]) / strokes[i].length
-        scale_b = (arc[bounds[i + 1][1]] - arc[first_b]) / strokes[i + 1].length
-        end = arc[first_a] + strokes[i].turn_edges[1] * scale_a
-        start = arc[first_b] + strokes[i + 1].turn_edges[0] * scale_b
+        end = arc[first_a] + strokes[i].turn_edges[1] * scales[i]
+        start = arc[first_b] + strokes[i + 1].turn_edges[0] * scales[i + 1]
         off = np.flatnonzero((arc > end) & (arc < start))
         if start > end and len(off):
             x = (arc[off] - end) / (start - end)
@@ -328,16 +331,24 @@ def join_strokes(
     )
 
 
-@functools.lru_cache(maxsize=8)
 def lay_raster(part, brush: Brush, raster, continue_turn_rate: bool = True) -> RasterPath:
     """The strokes over ``part`` (:func:`~.strokes.part_strokes`) joined into one raster.
 
     Laid once per ``(part, brush, raster)`` (a part by identity, the settings by value) and
     kept for the last few: the job lays its strokes when it loads (a fan wider than the
     part is a job error before any planning) and the tool path plans the same raster again;
-    on a mesh the surface fit behind the strokes is most of that time. The result is
+    on a mesh the surface fit behind the strokes is most of that time. ``auto`` lays the
+    horizontal raster's strokes (:meth:`~.strokes.Raster.axes`) and is kept under that
+    name, so the job's ``auto`` strokes are the tool path's first candidate's. The result is
     immutable (read-only arrays), so sharing it is safe. ``continue_turn_rate``: as for
     :func:`join_strokes`.
     """
+    if raster.direction is Direction.AUTO:
+        raster = dataclasses.replace(raster, direction=Direction.HORIZONTAL)
+    return _lay_raster(part, brush, raster, continue_turn_rate)
+
+
+@functools.lru_cache(maxsize=8)
+def _lay_raster(part, brush: Brush, raster, continue_turn_rate: bool) -> RasterPath:
     strokes = part_strokes(part, brush, raster)
     return join_strokes(strokes, brush, continue_turn_rate=continue_turn_rate)
