@@ -401,7 +401,8 @@ class Program:
         a0, a1 = self.segments["approach"]
         r0, r1 = self.segments["retract"]
         painted = float(np.sum(self.spray_spans[:, 1] - self.spray_spans[:, 0]))
-        share = share_at_speed(tr.s, tr.v, self.gun.astype(bool), self.set_speed())
+        speed = self.set_speed()
+        share = share_at_speed(tr.s, tr.v, self.gun.astype(bool), speed)
         return ProgramSummary(
             strokes=len(self.spray_spans),
             painted_length=painted,
@@ -412,7 +413,7 @@ class Program:
             gun_on_at_speed=share,
             worst=worst,
             worst_joint=who,
-            slow_downs=self._slow_downs(),
+            slow_downs=self._slow_downs(speed),
             planning_time=float(sum(self.timings.values())),
             clearance=self.clearance,
             rerouted=self.rerouted,
@@ -429,9 +430,10 @@ class Program:
             return np.full(len(tr.s), speed)
         return self.surface_speed.cap(speed)(tr.s)
 
-    def _slow_downs(self) -> tuple[SlowDown, ...]:
+    def _slow_downs(self, speed: np.ndarray) -> tuple[SlowDown, ...]:
+        """The stretches below :data:`AT_SPEED_LEVEL` x ``speed`` (:meth:`set_speed`)."""
         tr = self.trajectory
-        slow = self.gun.astype(bool) & (tr.v < AT_SPEED_LEVEL * self.set_speed())
+        slow = self.gun.astype(bool) & (tr.v < AT_SPEED_LEVEL * speed)
         out = []
         k = 0
         while k < len(slow):

@@ -621,6 +621,8 @@ def _band_reach(
     after = walk(last, lo, hi, limits[1])
     before = walk(-first, -hi, -lo, -limits[0])
     return before, after
+
+
 class _AxisRays:
     """Whether gun axes meet a mesh: rays from the TCP along the gun axis, Moeller-Trumbore.
 
@@ -793,23 +795,17 @@ def mesh_strokes(
             continue
         flat = np.column_stack([seg2d.reshape(-1, 2), np.zeros(2 * len(seg2d))])
         segments = transform_points(flat, transform).reshape(-1, 2, 3)
-        chains = []
+        chains = []  # (points, faces, arc length at each point), a corner's touch left out
         for pts, fcs in _chains(segments, np.asarray(faces)):
             if (pts[-1] - pts[0]) @ d < 0.0:
                 pts, fcs = pts[::-1], fcs[::-1]
-            chains.append((pts, fcs))
-        # the pieces' spans along d on this plane: a piece's reach stops halfway to the next
-        # (a corner's touch, no stroke, does not count)
-        spans_d = [
-            ((pts[0] - center) @ d, (pts[-1] - center) @ d)
-            for pts, _ in chains
-            if np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() >= _MIN_PIECE
-        ]
-        pieces = []
-        for pts, fcs in chains:
             cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-            if cum[-1] < _MIN_PIECE:
-                continue  # a corner's touch; a piece shorter than the fan is still painted
+            if cum[-1] >= _MIN_PIECE:  # a piece shorter than the fan is still painted
+                chains.append((pts, fcs, cum))
+        # the pieces' spans along d on this plane: a piece's reach stops halfway to the next
+        spans_d = [((pts[0] - center) @ d, (pts[-1] - center) @ d) for pts, _, _ in chains]
+        pieces = []
+        for pts, fcs, cum in chains:
             first, last = (pts[0] - center) @ d, (pts[-1] - center) @ d
             below = [b for _, b in spans_d if b <= first + 1e-9 and b < last]
             above = [a for a, _ in spans_d if a >= last - 1e-9 and a > first]

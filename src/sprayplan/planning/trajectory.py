@@ -58,6 +58,7 @@ def _read_only(a: np.ndarray) -> np.ndarray:
     out.flags.writeable = False
     return out
 
+
 @dataclass(frozen=True)
 class TrajectoryPoint:
     """The trajectory at one time.
