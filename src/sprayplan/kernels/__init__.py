@@ -1,6 +1,8 @@
 """Compiled kernels (numba) and the one policy that says when they are used.
 
-:mod:`.compiled` decides, per computation, whether the compiled kernels run;
+:mod:`.compiled` decides, per computation, whether the compiled kernels run (the planner
+turns that choice into one stages object per plan, :mod:`sprayplan.planning.stages`, and
+passes it down);
 :mod:`.plan_kernel` holds the planner's compiled stages, :mod:`.ik_kernel` the compiled
 path IK and :mod:`.film_kernel` the film's deposition over a grid of cells. The kernels are
 plain array arithmetic: they import nothing of sprayplan, and

@@ -34,7 +34,11 @@ chooses them for a whole plan, as it chooses the compiled IK kernel:
 
 Outside a plan (a path sampled or a pass run on its own) they are used once loaded. The choice
 is held in a context variable for the duration of :func:`use`, so threads planning side by side
-each keep their own.
+each keep their own. A plan reads it once, where it starts
+(:func:`sprayplan.planning.stages.use`), and passes the chosen stages (NumPy or these kernels)
+down as an argument; :func:`kernel` is read only where stages are chosen for a function called
+without them (:func:`sprayplan.planning.stages.current`,
+:func:`sprayplan.kinematics.path.path_stages`).
 """
 
 from __future__ import annotations
@@ -187,7 +191,11 @@ def write_stamp() -> Path:
 
 
 def kernel() -> ModuleType | None:
-    """The kernels of the computation in progress (``None``: NumPy)."""
+    """The kernels of the computation in progress (``None``: NumPy).
+
+    Read where the stages are chosen (:func:`sprayplan.planning.stages.current`), never by a
+    stage itself.
+    """
     active = _ACTIVE.get()
     if active is None:
         return loaded()

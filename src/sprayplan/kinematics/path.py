@@ -9,12 +9,14 @@ quadratic (k = 2).
 The planner works in the true arc length ``s`` [m]: it is integrated numerically (Gauss-
 Legendre on a fine subdivision of every knot span) and inverted by Newton's method, so the
 samples of :meth:`CartesianPath.sample` are a constant arc length ``ds`` apart (Eq. 1 of the
-paper), not a first-order step in ``u``. Where the planner's compiled kernels are in use
-(:mod:`sprayplan.kernels.compiled`), the arc length, its inversion and the position spline run
-compiled (:mod:`sprayplan.kernels.plan_kernel`: ``u_of_s`` 5.6x faster on the 2292 samples
-of the paper's path, 1.65x on the panel job's 5592), within the kernels' contract (the Gauss
-sums bit for bit, in the project's own order); the orientation spline is SciPy's either
-way, and :meth:`CartesianPath.position_at_u` skips it where only positions are needed.
+paper), not a first-order step in ``u``. With the compiled path stages
+(:class:`CompiledPathStages`: a plan's choice, passed as ``stages``, else :func:`path_stages`,
+the computation's own, :mod:`sprayplan.kernels.compiled`), the arc length, its inversion and
+the position spline run compiled (:mod:`sprayplan.kernels.plan_kernel`: ``u_of_s`` 5.6x
+faster on the 2292 samples of the paper's path, 1.65x on the panel job's 5592), within the
+kernels' contract (the Gauss sums bit for bit, in the project's own order); the orientation
+spline is SciPy's either way, and :meth:`CartesianPath.position_at_u` skips it where only
+positions are needed.
 
 A spline through waypoints can stray far from the straight lines between them: two waypoints
 a micrometre apart make it swing around them, and a raster given by its corners only becomes
@@ -32,8 +34,10 @@ every message.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
+from types import ModuleType
 from typing import NamedTuple
 
 import numpy as np
@@ -45,12 +49,15 @@ from ..kernels import compiled
 
 __all__ = [
     "CartesianPath",
+    "CompiledPathStages",
+    "PathStages",
     "PathSamples",
     "PolylineDeviation",
     "WARN_SPACING_RATIO",
     "REFUSE_SPACING_RATIO",
     "REFUSE_SEGMENT_RATIO",
     "DEVIATION_FLOOR",
+    "path_stages",
 ]
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
@@ -248,81 +255,57 @@ class CartesianPath:
             self._arc_kernel_args = args
         return args
 
-    def s_of_u(self, u: np.ndarray) -> np.ndarray:
-        """Arc length [m] at spline parameters ``u``."""
-        u = np.clip(np.asarray(u, dtype=float), 0.0, self.u_waypoints[-1])
-        kernel = compiled.kernel()
-        if kernel is not None and u.ndim == 1 and len(u):
-            out = np.empty(len(u))
-            kernel.s_of_u(
-                u, self.u_waypoints[-1], self._u_grid, self._s_grid, *self._kernel_args()[2:], out
-            )
-            return out
-        i = np.clip(np.searchsorted(self._u_grid, u, side="right") - 1, 0, len(self._u_grid) - 2)
-        return self._s_grid[i] + self._integrate(self._u_grid[i], u)
+    def s_of_u(self, u: np.ndarray, stages: PathStages | None = None) -> np.ndarray:
+        """Arc length [m] at spline parameters ``u``.
 
-    def u_of_s(self, s: np.ndarray) -> np.ndarray:
-        """Spline parameter at arc lengths ``s`` [m] (Newton on the arc-length integral)."""
-        s = np.asarray(s, dtype=float)
-        kernel = compiled.kernel()
-        if kernel is not None and s.ndim == 1 and len(s):
-            out = np.empty(len(s))
-            kernel.u_of_s(
-                np.ascontiguousarray(s),
-                self.length,
-                self._s_grid,
-                self._u_grid,
-                *self._kernel_args(),
-                out,
-            )
-            return out
-        s = np.clip(s, 0.0, self.length)
-        i = np.clip(np.searchsorted(self._s_grid, s, side="right") - 1, 0, len(self._s_grid) - 2)
-        s0 = self._s_grid[i]
-        u0, u1 = self._u_grid[i], self._u_grid[i + 1]
-        u = np.clip(self._u_guess(s), u0, u1)
-        for _ in range(6):
-            err = s0 + self._integrate(u0, u) - s
-            speed = np.maximum(self._speed_u(u), 1e-12)
-            u = np.clip(u - err / speed, u0, u1)
-            if np.max(np.abs(err), initial=0.0) < 1e-12:
-                break
-        return u
+        ``stages``: the evaluations to use (:func:`path_stages`, the computation's, if ``None``).
+        """
+        u = np.clip(np.asarray(u, dtype=float), 0.0, self.u_waypoints[-1])
+        return (stages or path_stages()).s_of_u(self, u)
+
+    def u_of_s(self, s: np.ndarray, stages: PathStages | None = None) -> np.ndarray:
+        """Spline parameter at arc lengths ``s`` [m] (Newton on the arc-length integral).
+
+        ``stages`` as for :meth:`s_of_u`.
+        """
+        return (stages or path_stages()).u_of_s(self, np.asarray(s, dtype=float))
 
     # ------------------------------------------------------------------ evaluation
-    def _spline_at(self, spline, u: np.ndarray) -> np.ndarray:
-        """``spline(u)`` for the position spline or its derivative, u (m,): (m, 3)."""
-        kernel = compiled.kernel()
-        if kernel is None or u.ndim != 1 or not len(u):
-            return spline(u)
-        out = np.empty((len(u), 3))
-        c = self._pos_c if spline is self._pos else self._kernel_args()[3]
-        kernel.bspline_eval(spline.t, c, spline.k, np.ascontiguousarray(u), 0, out)
-        return out
-
-    def pose(self, s: np.ndarray) -> tuple[np.ndarray, Rotation]:
+    def pose(
+        self, s: np.ndarray, stages: PathStages | None = None
+    ) -> tuple[np.ndarray, Rotation]:
         """TCP positions (m, 3) [m] and orientations at arc lengths ``s`` (m,) [m]."""
-        u = self.u_of_s(np.atleast_1d(s))
-        return self._spline_at(self._pos, u), self._rot(u)
+        stages = stages or path_stages()
+        u = self.u_of_s(np.atleast_1d(s), stages)
+        return stages.spline_at(self, self._pos, u), self._rot(u)
 
-    def pose_at_u(self, u: np.ndarray) -> tuple[np.ndarray, Rotation]:
+    def pose_at_u(
+        self, u: np.ndarray, stages: PathStages | None = None
+    ) -> tuple[np.ndarray, Rotation]:
         """TCP positions (m, 3) [m] and orientations at spline parameters ``u`` (m,)."""
         u = np.atleast_1d(np.asarray(u, dtype=float))
-        return self._spline_at(self._pos, u), self._rot(u)
+        return (stages or path_stages()).spline_at(self, self._pos, u), self._rot(u)
 
-    def position_at_u(self, u: np.ndarray) -> np.ndarray:
+    def position_at_u(self, u: np.ndarray, stages: PathStages | None = None) -> np.ndarray:
         """TCP positions (m, 3) [m] at spline parameters ``u`` (m,), without orientations.
 
         The positions of :meth:`pose_at_u` (the same bits) for a fraction of its cost: the
         orientation spline is most of it (about 1.2 us of 1.25 us per point).
         """
-        return self._spline_at(self._pos, np.atleast_1d(np.asarray(u, dtype=float)))
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        return (stages or path_stages()).spline_at(self, self._pos, u)
 
-    def position(self, s: np.ndarray) -> np.ndarray:
+    def position(self, s: np.ndarray, stages: PathStages | None = None) -> np.ndarray:
         """TCP positions (m, 3) [m] at arc lengths ``s`` (m,) [m]."""
-        return self._spline_at(self._pos, self.u_of_s(np.atleast_1d(s)))
+        stages = stages or path_stages()
+        return stages.spline_at(self, self._pos, self.u_of_s(np.atleast_1d(s), stages))
 
-    def tangent(self, u: np.ndarray, rotation: Rotation | None = None) -> np.ndarray:
+    def tangent(
+        self,
+        u: np.ndarray,
+        rotation: Rotation | None = None,
+        stages: PathStages | None = None,
+    ) -> np.ndarray:
         """Pose derivative with respect to arc length at spline parameters ``u``: (m, 6).
 
         Linear part: unit tangent [-]; angular part: angular rate per metre [rad/m], both in
@@ -330,7 +313,7 @@ class CartesianPath:
         (``self._rot(u)``, the same bits; they are half the cost).
         """
         u = np.atleast_1d(np.asarray(u, dtype=float))
-        du = self._spline_at(self._dpos, u)
+        du = (stages or path_stages()).spline_at(self, self._dpos, u)
         speed = np.maximum(np.linalg.norm(du, axis=1, keepdims=True), 1e-12)
         # scipy's angular rate is in the moving (body) frame; the planner wants base axes
         rot = self._rot(u) if rotation is None else rotation
@@ -440,11 +423,11 @@ class CartesianPath:
             f"{_length(length[j])} apart)"
         )
 
-    def sample(self, ds: float) -> PathSamples:
+    def sample(self, ds: float, stages: PathStages | None = None) -> PathSamples:
         """Samples a constant arc length ``ds`` [m] apart (Eq. 1); the last step may be shorter.
 
         A last step shorter than ``ds / 4`` is merged into the one before it, so that no step is
-        degenerate.
+        degenerate. ``stages``: the evaluations to use (:func:`path_stages` if ``None``).
         """
         if not (np.isfinite(ds) and ds > 0):
             raise PathError(f"sample step must be positive, got {ds}")
@@ -454,21 +437,121 @@ class CartesianPath:
             s = np.append(s, self.length)
         else:
             s[-1] = self.length
-        return self.samples_at(s)
+        return self.samples_at(s, stages)
 
-    def samples_at(self, s: np.ndarray) -> PathSamples:
+    def samples_at(self, s: np.ndarray, stages: PathStages | None = None) -> PathSamples:
         """Samples at the given increasing arc lengths ``s`` (m,) [m], first 0, last the length."""
+        stages = stages or path_stages()
         s = np.asarray(s, dtype=float)
-        u = self.u_of_s(s)
+        u = self.u_of_s(s, stages)
         u[s <= 0.0] = 0.0
         u[s >= self.length] = self.u_waypoints[-1]
         rotation = self._rot(u)
         return PathSamples(
             s=s,
             u=u,
-            position=self._spline_at(self._pos, u),
+            position=stages.spline_at(self, self._pos, u),
             rotation=rotation,
-            tangent=self.tangent(u, rotation),
-            waypoint_s=self.s_of_u(self.u_waypoints),
+            tangent=self.tangent(u, rotation, stages),
+            waypoint_s=self.s_of_u(self.u_waypoints, stages),
             waypoint_numbers=self.waypoint_indices,
         )
+
+
+# ---------------------------------------------------------------------- the evaluations
+@dataclass(frozen=True)
+class PathStages:
+    """The path's arc length, its inversion and its position spline, by NumPy and SciPy.
+
+    The reference arithmetic; :class:`CompiledPathStages` repeats it with the compiled
+    kernels. The planning stages (:mod:`sprayplan.planning.stages`) extend both, so that one
+    object, chosen once per plan, carries every stage down to the path.
+    """
+
+    def s_of_u(self, path: CartesianPath, u: np.ndarray) -> np.ndarray:
+        """(m,) arc length [m] at spline parameters ``u`` (m,), already clipped to the path."""
+        i = np.clip(np.searchsorted(path._u_grid, u, side="right") - 1, 0, len(path._u_grid) - 2)
+        return path._s_grid[i] + path._integrate(path._u_grid[i], u)
+
+    def u_of_s(self, path: CartesianPath, s: np.ndarray) -> np.ndarray:
+        """(m,) spline parameters at arc lengths ``s`` (m,) [m] (Newton on the integral)."""
+        s = np.clip(s, 0.0, path.length)
+        i = np.clip(np.searchsorted(path._s_grid, s, side="right") - 1, 0, len(path._s_grid) - 2)
+        s0 = path._s_grid[i]
+        u0, u1 = path._u_grid[i], path._u_grid[i + 1]
+        u = np.clip(path._u_guess(s), u0, u1)
+        for _ in range(6):
+            err = s0 + path._integrate(u0, u) - s
+            speed = np.maximum(path._speed_u(u), 1e-12)
+            u = np.clip(u - err / speed, u0, u1)
+            if np.max(np.abs(err), initial=0.0) < 1e-12:
+                break
+        return u
+
+    def spline_at(self, path: CartesianPath, spline, u: np.ndarray) -> np.ndarray:
+        """``spline(u)`` for the path's position spline or its derivative, u (m,): (m, 3)."""
+        return spline(u)
+
+
+@dataclass(frozen=True)
+class CompiledPathStages(PathStages):
+    """:class:`PathStages` by the compiled kernels (:mod:`sprayplan.kernels.plan_kernel`).
+
+    Attributes:
+        kernel: the loaded kernels' module. Inputs that are not a non-empty 1-D array go to
+            the NumPy evaluations, which handle every shape.
+    """
+
+    kernel: ModuleType
+
+    def s_of_u(self, path: CartesianPath, u: np.ndarray) -> np.ndarray:
+        """:meth:`PathStages.s_of_u` compiled (the NumPy one off a 1-D array)."""
+        if u.ndim != 1 or not len(u):
+            return super().s_of_u(path, u)
+        out = np.empty(len(u))
+        self.kernel.s_of_u(
+            u, path.u_waypoints[-1], path._u_grid, path._s_grid, *path._kernel_args()[2:], out
+        )
+        return out
+
+    def u_of_s(self, path: CartesianPath, s: np.ndarray) -> np.ndarray:
+        """:meth:`PathStages.u_of_s` compiled (the NumPy one off a 1-D array)."""
+        if s.ndim != 1 or not len(s):
+            return super().u_of_s(path, s)
+        out = np.empty(len(s))
+        self.kernel.u_of_s(
+            np.ascontiguousarray(s),
+            path.length,
+            path._s_grid,
+            path._u_grid,
+            *path._kernel_args(),
+            out,
+        )
+        return out
+
+    def spline_at(self, path: CartesianPath, spline, u: np.ndarray) -> np.ndarray:
+        """:meth:`PathStages.spline_at` compiled (SciPy's off a 1-D array)."""
+        if u.ndim != 1 or not len(u):
+            return spline(u)
+        out = np.empty((len(u), 3))
+        c = path._pos_c if spline is path._pos else path._kernel_args()[3]
+        self.kernel.bspline_eval(spline.t, c, spline.k, np.ascontiguousarray(u), 0, out)
+        return out
+
+
+_NUMPY_PATH = PathStages()
+
+
+def path_stages() -> PathStages:
+    """The path evaluations of the computation in progress (:func:`~.compiled.kernel`).
+
+    The one place the path's evaluations read that choice; a plan makes it once and passes
+    its stages down instead.
+    """
+    kernel = compiled.kernel()
+    return _NUMPY_PATH if kernel is None else _compiled_path(kernel)
+
+
+@functools.cache
+def _compiled_path(kernel: ModuleType) -> CompiledPathStages:
+    return CompiledPathStages(kernel)

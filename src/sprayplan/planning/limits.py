@@ -4,19 +4,23 @@ A frozen dataclass with one value per joint (scalars are broadcast by :meth:`Lim
 arrays are stored read-only. Units are SI per joint type: rad, rad/s, ... for a revolute joint,
 m, m/s, ... for a prismatic one (a rail). Degrees appear only in the scenario file's ``*_deg``
 fields, which a prismatic joint refuses.
+
+With them, what is measured against them: :class:`LimitCheck`, the worst ratio to each limit
+on a trajectory's samples (:func:`position_ratio` for the positions), and
+:class:`SpeedLimits`, the planner's stage 2, the speed the limits allow along the path.
 """
 
 from __future__ import annotations
 
 import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import ScenarioError
 
-__all__ = ["Limits"]
+__all__ = ["LimitCheck", "Limits", "SpeedLimits", "position_ratio"]
 
 
 def _per_joint(name: str, value: float | Sequence[float], n: int) -> np.ndarray:
@@ -145,3 +149,113 @@ class Limits:
             joint_lower=robot.q_lower,
             joint_upper=robot.q_upper,
         )
+
+
+def position_ratio(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """How far joint positions are into their range: ``|q - mid| / half_range``, per joint.
+
+    0 in the middle of the range, 1 on either limit, above 1 beyond it (1.1: beyond the
+    limit by a tenth of the half range). A joint with an infinite bound has ratio 0 inside
+    its range and ``inf`` outside; a range of zero width, 0 at its value and ``inf`` off it.
+
+    Args:
+        q: (..., n) joint positions [rad or m].
+        lower: (n,) lower position limits [rad or m].
+        upper: (n,) upper position limits [rad or m].
+
+    Returns:
+        (..., n) the ratios.
+    """
+    q = np.asarray(q, dtype=float)
+    inside = (q >= lower) & (q <= upper)
+    bounded = np.isfinite(lower) & np.isfinite(upper)
+    lo, hi = np.where(bounded, lower, -1.0), np.where(bounded, upper, 1.0)
+    scaled = bounded & (hi > lo)
+    half = np.where(scaled, 0.5 * (hi - lo), 1.0)
+    ratio = np.where(scaled, np.abs(q - 0.5 * (lo + hi)) / half, 0.0)
+    return np.where(inside | scaled, ratio, np.inf)
+
+
+@dataclass(frozen=True)
+class LimitCheck:
+    """Worst ratio to each limit, from the dense samples (<= 1 means the limit holds).
+
+    Attributes:
+        joint_velocity: (n,) max |qd| / limit per joint.
+        joint_acceleration: (n,) max |qdd| / limit per joint.
+        joint_jerk: (n,) max |qddd| / limit per joint, or ``None`` without a jerk limit.
+        speed: max TCP speed / desired speed.
+        worst_time: name of each ratio -> time of its worst sample [s].
+        joint_position: (n,) max :func:`position_ratio` per joint (``|q - mid| / half
+            range``: 1 on a limit), or ``None`` without position limits.
+    """
+
+    joint_velocity: np.ndarray
+    joint_acceleration: np.ndarray
+    joint_jerk: np.ndarray | None
+    speed: float
+    worst_time: dict[str, float] = field(default_factory=dict)
+    joint_position: np.ndarray | None = None
+
+    @property
+    def worst(self) -> float:
+        """The largest of all ratios."""
+        parts = [self.joint_velocity.max(), self.joint_acceleration.max(), self.speed]
+        if self.joint_jerk is not None:
+            parts.append(self.joint_jerk.max())
+        if self.joint_position is not None:
+            parts.append(self.joint_position.max())
+        return float(max(parts))
+
+    def ok(self, tolerance: float = 1e-9) -> bool:
+        """True when every ratio is at most ``1 + tolerance``."""
+        return self.worst <= 1.0 + tolerance
+
+    def by_limit(
+        self, joint_names: tuple[str, ...]
+    ) -> tuple[dict[str, float], dict[str, str | None]]:
+        """``(worst, joint)``: limit name -> worst ratio over the joints, and the joint at it.
+
+        The names are ``joint_velocity``, ``joint_acceleration``, ``speed`` (joint ``None``)
+        and, where checked, ``joint_jerk`` and ``joint_position``.
+        """
+        worst: dict[str, float] = {}
+        who: dict[str, str | None] = {}
+        per_joint = [
+            ("joint_velocity", self.joint_velocity),
+            ("joint_acceleration", self.joint_acceleration),
+            ("joint_jerk", self.joint_jerk),
+            ("joint_position", self.joint_position),
+        ]
+        for name, ratios in per_joint:
+            if ratios is not None:
+                worst[name] = float(ratios.max())
+                who[name] = joint_names[int(np.argmax(ratios))]
+        worst["speed"], who["speed"] = self.speed, None
+        return worst, who
+
+
+@dataclass(frozen=True, eq=False)
+class SpeedLimits:
+    """Stage 2: the constant-speed limits along the path.
+
+    Attributes:
+        qdd_constant: (m, n) joint accelerations at constant speed (Eq. 2) [rad/s^2].
+        min_times: (m, n) per-joint minimum times (Eq. 3) [s].
+        v_eq4: (m,) tangential speed limit of Eq. 4 [m/s].
+        v_cap: (m,) the bound the passes respect: Eq. 4, the joint velocity cap, the
+            curvature cap of the joint spline and, with a jerk limit, its jerk cap,
+            whichever is lowest [m/s].
+        v_accel: (m,) the part of ``v_cap`` that comes from the acceleration limits (Eq. 4
+            and the curvature cap); it scales with the square root of those limits [m/s].
+        dq: (m, n) ``q'(s)`` of the joint spline [rad/m].
+        ddq: (m, n) ``q''(s)`` of the joint spline [rad/m^2].
+    """
+
+    qdd_constant: np.ndarray
+    min_times: np.ndarray
+    v_eq4: np.ndarray
+    v_cap: np.ndarray
+    v_accel: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray

@@ -32,10 +32,12 @@ Decisions beyond ``ALGORITHM.md`` (measured on the paper's experiment, see the R
   the paper starts from (2.6 ms for both passes over the paper's 2292 samples in Python, all
   refinement rounds included; 0.12 ms compiled).
 
-Where the IK backend setting asks for them or they pay (:mod:`sprayplan.kernels.compiled`), stages
-2-6 and the checks run compiled kernels (:mod:`sprayplan.kernels.plan_kernel`) that repeat the NumPy
-code's arithmetic: the same bits, the stages after IK in 3.2 instead of 11-13 ms on the
-paper's path. A single plan in a fresh process runs NumPy.
+Where the IK backend setting asks for them or they pay (:mod:`sprayplan.kernels.compiled`),
+stages 2-6 and the checks run compiled kernels (:mod:`sprayplan.kernels.plan_kernel`) that
+repeat the NumPy code's arithmetic: the same bits, the stages after IK in 3.2 instead of
+11-13 ms on the paper's path. A single plan in a fresh process runs NumPy. The choice is made
+once, where a plan starts (:func:`.stages.use`), and the chosen stages (:mod:`.stages`) are
+passed down to every stage function and to the path.
 """
 
 from __future__ import annotations
@@ -49,7 +51,6 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from ..errors import PlanningError, ScenarioError
-from ..kernels import compiled
 from ..kinematics.ik import JointPath, refine_joint_path, solve_path, tcp_positions
 from ..kinematics.path import CartesianPath
 from ..kinematics.robot import Robot
@@ -62,6 +63,8 @@ from .refinement import (  # noqa: F401  (_tighten: the warm-up and the kernels'
     _tighten,
 )
 from .results import Method, Plan, PlannerSettings, SpeedLimits, SpeedStages
+from .stages import NumpyStages, current
+from .stages import use as use_stages
 from .trajectory import Trajectory
 
 __all__ = [
@@ -105,6 +108,7 @@ def speed_limits(
     sample_time: float,
     margin: float = 1.0,
     jerk_level: np.ndarray | None = None,
+    stages: NumpyStages | None = None,
 ) -> SpeedLimits:
     """Stage 2: Eqs. 2-4 and the caps from joint velocity limits and path curvature.
 
@@ -117,83 +121,16 @@ def speed_limits(
         jerk_level: (n,) joint jerk [rad/s^3] that the path's geometry alone may not exceed
             at constant speed; ``limits.joint_jerk * margin`` if ``None`` (no cap without a
             jerk limit).
+        stages: NumPy or the compiled kernels (the same numbers; :func:`.stages.current` if
+            ``None``).
     """
     s, q = joint_path.s, joint_path.q
     a = limits.joint_acceleration * margin
     if jerk_level is None and limits.joint_jerk is not None:
         jerk_level = limits.joint_jerk * margin
-    kernel = compiled.kernel()
-    if kernel is not None:
-        return _speed_limits_compiled(
-            kernel, s, q, spline, a, limits, sample_time, margin, jerk_level
-        )
-    qdd_c = lookahead.constant_speed_accelerations(s, q, limits.speed)
-    t_min = lookahead.minimum_times(qdd_c, a, sample_time)
-    v_eq4 = lookahead.tangential_speed_limit(t_min, sample_time, limits.speed)
-    dq, ddq = spline(s, 1), spline(s, 2)
-    v_accel = np.minimum(v_eq4, lookahead.curvature_speed_limit(ddq, a))
-    caps = [
-        v_accel,
-        lookahead.joint_velocity_speed_limit(dq, limits.joint_velocity * margin),
-        # a hair below the desired speed: the TCP speed measured by FK of the output
-        # joints then stays below it too
-        np.full(len(s), limits.speed * (1.0 - 1e-6)),
-    ]
-    if jerk_level is not None:
-        caps.append(lookahead.jerk_speed_limit(spline(s, 3), jerk_level))
-    v_cap = np.minimum.reduce(caps)
-    return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, v_accel, dq, ddq)
-
-
-def _spline_values(kernel, spline: BSpline, x: np.ndarray, nu: int = 0) -> np.ndarray:
-    """``spline(x, nu)`` (joints (M, n)) by the compiled evaluation: the same bits."""
-    c = np.ascontiguousarray(spline.c.reshape(len(spline.c), -1), dtype=float)
-    out = np.empty((len(x), c.shape[1]))
-    kernel.bspline_eval(spline.t, c, spline.k, np.ascontiguousarray(x, dtype=float), nu, out)
-    return out
-
-
-def _speed_limits_compiled(
-    kernel,
-    s: np.ndarray,
-    q: np.ndarray,
-    spline: BSpline,
-    a: np.ndarray,
-    limits: Limits,
-    sample_time: float,
-    margin: float,
-    jerk_level: np.ndarray | None,
-) -> SpeedLimits:
-    """:func:`speed_limits` by the compiled kernels (:mod:`sprayplan.kernels.plan_kernel`)."""
-    m, n = q.shape
-    dq, ddq = _spline_values(kernel, spline, s, 1), _spline_values(kernel, spline, s, 2)
-    d3q = dq if jerk_level is None else _spline_values(kernel, spline, s, 3)
-    jerk = np.empty(0) if jerk_level is None else np.ascontiguousarray(jerk_level, dtype=float)
-    qdd_c, t_min = np.empty((m, n)), np.empty((m, n))
-    v_eq4, v_accel, v_cap, x_jerk = (np.empty(m) for _ in range(4))
-    kernel.speed_limits(
-        np.ascontiguousarray(s),
-        np.ascontiguousarray(q, dtype=float),
-        dq,
-        ddq,
-        d3q,
-        np.ascontiguousarray(a, dtype=float),
-        np.ascontiguousarray(limits.joint_velocity * margin, dtype=float),
-        jerk,
-        float(limits.speed),
-        float(limits.speed**2),
-        float(sample_time),
-        float(limits.speed * (1.0 - 1e-6)),
-        qdd_c,
-        t_min,
-        v_eq4,
-        v_accel,
-        v_cap,
-        x_jerk,
+    return (stages or current()).speed_limits(
+        s, q, spline, a, limits, sample_time, margin, jerk_level
     )
-    if jerk_level is not None:
-        v_cap = np.minimum(v_cap, np.cbrt(x_jerk))
-    return SpeedLimits(qdd_c, t_min, v_eq4, v_cap, v_accel, dq, ddq)
 
 
 def lookahead_profile(
@@ -222,14 +159,14 @@ def lookahead_profile(
     return np.sqrt(x)
 
 
-def space_filter(v: np.ndarray, half_width: int) -> np.ndarray:
-    """Stage 4: centred moving average of ``v^2`` over the samples; returns the speed (m,)."""
-    kernel = compiled.kernel()
-    if kernel is not None and np.ndim(v) == 1:
-        out = np.empty(len(v))
-        kernel.space_filter(np.ascontiguousarray(v, dtype=float), int(half_width), out)
-        return out
-    return np.sqrt(np.maximum(filters.centred_moving_average(v**2, half_width), 0.0))
+def space_filter(
+    v: np.ndarray, half_width: int, stages: NumpyStages | None = None
+) -> np.ndarray:
+    """Stage 4: centred moving average of ``v^2`` over the samples; returns the speed (m,).
+
+    ``stages`` as for :func:`speed_limits`.
+    """
+    return (stages or current()).space_filter(v, half_width)
 
 
 def time_profile(
@@ -239,6 +176,7 @@ def time_profile(
     window: int,
     v_start: float = 0.0,
     v_end: float = 0.0,
+    stages: NumpyStages | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stage 5: time law at the output rate, after the causal moving average.
 
@@ -247,7 +185,7 @@ def time_profile(
     speed before it, and the filter's delay, ``(window - 1) / 2`` samples (``window`` odd), is
     cut off, so that the output starts exactly at ``s[0]`` at ``v_start`` when the profile is
     constant over the first ``window`` samples (:func:`plan_joint_path` makes it so); the
-    same at the end with ``v_end``.
+    same at the end with ``v_end``. ``stages`` as for :func:`speed_limits`.
 
     Returns:
         ``(t, s_t, v_t)``, each (M,): times [s], arc length [m], speed [m/s].
@@ -257,21 +195,7 @@ def time_profile(
     v_end = float(v[-1]) if v_end > 0 else 0.0
     if v_end > 0:
         v = _whole_periods(s, v, dt, v_start, v_end)
-    kernel = compiled.kernel()
-    if kernel is not None and len(s) >= 2:
-        s, v = np.ascontiguousarray(s, dtype=float), np.ascontiguousarray(v, dtype=float)
-        t_k = np.empty(len(s))
-        kernel.sample_times(s, v, t_k)
-        m = timing.output_samples(float(t_k[-1]), dt)
-        w = max(1, int(window))
-        s_f, v_f = np.empty(m + w - 1), np.empty(m + w - 1)
-        kernel.time_law(s, v, t_k, dt, w, v_start, v_end, v_start * dt, v_end * dt, s_f, v_f)
-    else:
-        t_k = timing.sample_times(s, v)
-        t_out, s_out, v_out = timing.resample(t_k, s, v, dt)
-        s_f = filters.causal_moving_average(s_out, window, s[0], s[-1], v_start * dt, v_end * dt)
-        v_f = filters.causal_moving_average(v_out, window, v_start, v_end)
-        m = len(s_out)
+    s_f, v_f, m = (stages or current()).time_law(s, v, dt, window, v_start, v_end)
     delay = (window - 1) // 2
     first = delay if v_start > 0 else 0
     last = m - 1 + delay if v_end > 0 else len(s_f) - 1
@@ -346,19 +270,22 @@ def build_trajectory(
     dt: float,
     q: np.ndarray | None = None,
     derivatives: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    stages: NumpyStages | None = None,
 ) -> Trajectory:
     """Stage 6: joint positions at the output times from the joint spline ``q(s)``.
 
     ``q`` (M, n) are those positions when the caller already evaluated the spline at ``s``,
     and ``derivatives`` their :func:`~sprayplan.planning.trajectory.finite_differences` when it
-    computed those too.
+    computed those too. ``stages`` as for :func:`speed_limits`.
     """
+    stages = stages or current()
     s = np.clip(s, 0.0, path.length)
     q = spline(s) if q is None else q
+    position = path.position(s, stages)
     if derivatives is None:
-        return Trajectory.from_samples(t, s, v, path.position(s), q, robot.joint_names, dt)
+        return Trajectory.from_samples(t, s, v, position, q, robot.joint_names, dt, stages)
     qd, qdd, qddd = derivatives
-    return Trajectory(t, s, v, path.position(s), q, qd, qdd, qddd, robot.joint_names, float(dt))
+    return Trajectory(t, s, v, position, q, qd, qdd, qddd, robot.joint_names, float(dt))
 
 
 def _check_moving(s: np.ndarray, v: np.ndarray, speed: float, joint_path: JointPath) -> None:
@@ -394,14 +321,15 @@ def plan_joint_path(
     ``entry_speed`` and ``exit_speed`` [m/s] are the TCP speeds at the path's start and end
     (0: at rest), for paths that join others without a stop; ``speed_cap`` a TCP speed cap
     along the path; see :func:`plan`. The stages run
-    compiled where ``settings.ik.backend`` says so (:mod:`sprayplan.kernels.compiled`; same bits).
+    compiled where ``settings.ik.backend`` says so (:func:`.stages.use`, chosen once here for
+    the whole plan; same bits).
     """
     settings = settings or PlannerSettings()
     timings = {} if timings is None else timings
-    with compiled.use(settings.ik.backend, len(joint_path.s)):
+    with use_stages(settings.ik.backend, len(joint_path.s)) as stages:
         return _plan_joint_path(
             robot, path, joint_path, limits, settings, timings, (entry_speed, exit_speed),
-            speed_cap,
+            stages, speed_cap,
         )
 
 
@@ -418,7 +346,7 @@ class _Setup:
     ds: float  # the median sample step [m]
     dt: float  # the output period [s]
     reach_ahead: float  # how far ahead a tightening reaches [m]
-    bounds: tuple[np.ndarray, ...] | None  # the compiled passes' bounds, or None
+    bounds: tuple[np.ndarray, ...] | None  # the exact passes' bounds (the paper's rule: None)
 
 
 @dataclass
@@ -469,7 +397,7 @@ def _setup(
     timings: dict[str, float],
     ends: tuple[float, float],
     speed_cap: Callable[[np.ndarray], np.ndarray] | None,
-    kernel,
+    stages: NumpyStages,
 ) -> tuple[_Setup, _Rounds]:
     """Stage 2 (the speed limits), the caps and the filter window the rounds start from."""
     s = joint_path.s
@@ -485,7 +413,9 @@ def _setup(
             if limits.joint_jerk is not None
             else 2.0 * a_plan / settings.time_window
         )
-        lim = speed_limits(joint_path, spline, limits, sample_time, settings.margin, jerk_level)
+        lim = speed_limits(
+            joint_path, spline, limits, sample_time, settings.margin, jerk_level, stages
+        )
         sig = lookahead.significant_points(lim.v_eq4, settings.significant_spacing)
 
     dt = settings.output_dt
@@ -503,12 +433,9 @@ def _setup(
     if any(ends):
         window += 1 - window % 2  # odd: the filter's delay is a whole number of samples
         v_cap = _hold_end_speeds(s, v_cap, ends, dt, window, settings.space_half_width, ds)
-    bounds = None  # the compiled passes' bounds at full acceleration, for every round
-    if kernel is not None and settings.method is Method.LOOKAHEAD:
-        s = np.ascontiguousarray(s, dtype=float)
-        a_plan = np.ascontiguousarray(a_plan, dtype=float)
-        bounds = tuple(np.empty(lim.dq.shape) for _ in range(6))
-        kernel.pass_bounds(s, lim.dq, lim.ddq, a_plan, lookahead.TINY, *bounds)
+    bounds = None  # the exact passes' bounds at full acceleration, for every round
+    if settings.method is Method.LOOKAHEAD:
+        bounds = stages.pass_bounds(s, lim, a_plan)
     setup = _Setup(s, spline, lim, sig, a_plan, ends, ds, dt, reach_ahead, bounds)
     return setup, _Rounds(v_cap, np.ones(len(s)), window)
 
@@ -522,18 +449,16 @@ def _round(
     timings: dict[str, float],
     su: _Setup,
     st: _Rounds,
-    kernel,
+    stages: NumpyStages,
 ) -> _Round:
     """Stages 3-6 once: the passes, the space filter, the time law, the output, its check."""
     s, lim, ends = su.s, su.lim, su.ends
     with _timed(timings, "passes"):
-        if su.bounds is not None:  # the same passes, compiled, in one call
-            v_pass = np.empty(len(s))
-            kernel.plan_passes(
-                s, st.v_cap, st.accel_scale, lim.v_accel, *su.bounds, su.a_plan,
-                ends[0] ** 2, ends[1] ** 2, lookahead.TINY, v_pass,
-            )  # fmt: skip
-        else:
+        if su.bounds is not None:  # the exact passes
+            v_pass = stages.plan_passes(
+                s, st.v_cap, st.accel_scale, lim, su.bounds, su.a_plan, ends
+            )
+        else:  # the paper's rule
             # a lowered acceleration also lowers the constant-speed limits that depend on it
             v_eff = np.minimum(st.v_cap, np.sqrt(st.accel_scale) * lim.v_accel)
             v_pass = lookahead_profile(
@@ -547,34 +472,34 @@ def _round(
                 *ends,
             )
     with _timed(timings, "space_filter"):
-        if kernel is not None:
-            v_space = np.empty(len(s))
-            kernel.space_filter_capped(v_pass, settings.space_half_width, lim.v_cap, v_space)
-        else:
-            v_space = np.minimum(space_filter(v_pass, settings.space_half_width), lim.v_cap)
+        v_space = stages.space_filter_capped(v_pass, settings.space_half_width, lim.v_cap)
         _check_moving(s, v_space, limits.speed, joint_path)
     with _timed(timings, "time"):
-        t_out, s_out, v_out = time_profile(s, v_space, su.dt, st.window, *ends)
+        t_out, s_out, v_out = time_profile(s, v_space, su.dt, st.window, *ends, stages)
     with _timed(timings, "output"):
         s_clip = np.clip(s_out, 0.0, path.length)
-        spline = su.spline
-        q_out = spline(s_clip) if kernel is None else _spline_values(kernel, spline, s_clip)
+        q_out = stages.spline_values(su.spline, s_clip)
         factor, jerk_ratio, derivatives = _required_scale(
-            q_out, v_out, su.dt, limits, st.jerk_boost
+            q_out, v_out, su.dt, limits, st.jerk_boost, stages
         )
     tcp_out = None
     if factor.min() >= 1.0:
         # last, the TCP speed as forward kinematics of the output joints measures it
         with _timed(timings, "check"):
             tcp_out = tcp_positions(robot, q_out, settings.ik.backend)  # same bits
-            factor = _tcp_speed_scale(tcp_out, su.dt, limits.speed)
+            factor = _tcp_speed_scale(tcp_out, su.dt, limits.speed, stages)
     return _Round(
         v_pass, v_space, t_out, s_out, v_out, q_out, factor, jerk_ratio, derivatives, tcp_out
     )
 
 
 def _refine(
-    su: _Setup, st: _Rounds, rd: _Round, limits: Limits, settings: PlannerSettings
+    su: _Setup,
+    st: _Rounds,
+    rd: _Round,
+    limits: Limits,
+    settings: PlannerSettings,
+    stages: NumpyStages,
 ) -> None:
     """Slow ``st`` down where round ``rd`` broke a limit; raise when out of refinements."""
     st.refinements += 1
@@ -589,7 +514,7 @@ def _refine(
     reach_back = (settings.space_half_width + 2) * su.ds + (st.window + 2) * su.dt * limits.speed
     st.v_cap, st.accel_scale = _tighten(
         st.v_cap, st.accel_scale, rd.v_space, su.s, rd.s_out, rd.factor, reach_back,
-        su.reach_ahead,
+        su.reach_ahead, stages,
     )  # fmt: skip
     stalled = rd.jerk_ratio > 1.0 and (rd.jerk_ratio - 1.0) > 0.7 * st.jerk_excess
     st.jerk_excess = max(rd.jerk_ratio - 1.0, 0.0)
@@ -626,32 +551,33 @@ def _plan_joint_path(
     settings: PlannerSettings,
     timings: dict[str, float],
     ends_given: tuple[float, float],
+    stages: NumpyStages,
     speed_cap: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Plan:
-    """:func:`plan_joint_path` within its choice of kernels: stage 2, then rounds of 3-6."""
+    """:func:`plan_joint_path` with its ``stages`` (chosen there): stage 2, then rounds of 3-6."""
     ends = (float(ends_given[0]), float(ends_given[1]))
     _check_ends(ends, limits, settings, joint_path.s)
-    kernel = compiled.kernel()
-    su, st = _setup(joint_path, limits, settings, timings, ends, speed_cap, kernel)
+    su, st = _setup(joint_path, limits, settings, timings, ends, speed_cap, stages)
     for name in ("passes", "space_filter", "time", "output", "check"):
         timings.setdefault(name, 0.0)
     while True:
-        rd = _round(robot, path, joint_path, limits, settings, timings, su, st, kernel)
+        rd = _round(robot, path, joint_path, limits, settings, timings, su, st, stages)
         if rd.factor.min() >= 1.0:
             break
-        _refine(su, st, rd, limits, settings)
+        _refine(su, st, rd, limits, settings, stages)
     _check_end_speeds(ends, rd.v_pass)
     with _timed(timings, "output"):
         traj = build_trajectory(
-            robot, path, su.spline, rd.t_out, rd.s_out, rd.v_out, su.dt, rd.q_out, rd.derivatives
-        )
+            robot, path, su.spline, rd.t_out, rd.s_out, rd.v_out, su.dt, rd.q_out, rd.derivatives,
+            stages,
+        )  # fmt: skip
     with _timed(timings, "check"):
-        check = traj.check(limits, robot, tcp_positions=rd.tcp_out)
-    stages = SpeedStages(
+        check = traj.check(limits, robot, tcp_positions=rd.tcp_out, stages=stages)
+    profiles = SpeedStages(
         su.s, su.lim.v_eq4, st.v_cap, rd.v_pass, rd.v_space, rd.t_out, rd.v_out, su.sig
     )
     return Plan(
-        traj, joint_path, limits, stages, check, timings, st.refinements, settings.method.value
+        traj, joint_path, limits, profiles, check, timings, st.refinements, settings.method.value
     )
 
 
@@ -670,10 +596,10 @@ def solve_joint_path(
     interior samples). Times go to ``timings["sampling"]`` and ``timings["ik"]``.
     """
     timings = {} if timings is None else timings
-    with compiled.use(settings.ik.backend):  # the path's arc length
+    with use_stages(settings.ik.backend) as stages:  # the path's arc length
         with _timed(timings, "sampling"):
             ds = min(limits.speed * settings.sample_time, path.length / 4)
-            samples = path.sample(ds)
+            samples = path.sample(ds, stages)
         ik_progress = (
             None if progress is None else (lambda done, total: progress("ik", done / total))
         )

@@ -14,8 +14,8 @@ import numpy as np
 
 from ..errors import LimitViolation, ScenarioError
 from ..kinematics.ik import IKSettings, JointPath
-from .limits import Limits
-from .trajectory import LimitCheck, Trajectory
+from .limits import LimitCheck, Limits, SpeedLimits
+from .trajectory import Trajectory
 
 __all__ = [
     "Method",
@@ -77,32 +77,6 @@ class PlannerSettings:
         if self.space_half_width < 0:
             raise ScenarioError("space_half_width", self.space_half_width, "must be >= 0")
         object.__setattr__(self, "method", Method(self.method))
-
-
-@dataclass(frozen=True, eq=False)
-class SpeedLimits:
-    """Stage 2: the constant-speed limits along the path.
-
-    Attributes:
-        qdd_constant: (m, n) joint accelerations at constant speed (Eq. 2) [rad/s^2].
-        min_times: (m, n) per-joint minimum times (Eq. 3) [s].
-        v_eq4: (m,) tangential speed limit of Eq. 4 [m/s].
-        v_cap: (m,) the bound the passes respect: Eq. 4, the joint velocity cap, the
-            curvature cap of the joint spline and, with a jerk limit, its jerk cap,
-            whichever is lowest [m/s].
-        v_accel: (m,) the part of ``v_cap`` that comes from the acceleration limits (Eq. 4
-            and the curvature cap); it scales with the square root of those limits [m/s].
-        dq: (m, n) ``q'(s)`` of the joint spline [rad/m].
-        ddq: (m, n) ``q''(s)`` of the joint spline [rad/m^2].
-    """
-
-    qdd_constant: np.ndarray
-    min_times: np.ndarray
-    v_eq4: np.ndarray
-    v_cap: np.ndarray
-    v_accel: np.ndarray
-    dq: np.ndarray
-    ddq: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
