@@ -335,35 +335,68 @@ def test_a_beam_over_the_approach_is_gone_round_and_kept_clear(tmp_path):
     assert min(d for (_, b), d in plain.least.items() if b == "beam") < 0.02
 
 
-def test_a_fixture_in_a_u_turn_is_refused_naming_the_stroke_and_the_fixture(tmp_path, capsys):
-    fixture = {"box": {"center": [1.8, 1.32, 1.55], "size": [0.06, 0.06, 0.06]}, "name": "fixture"}
-    path = _with_cell(tmp_path, "fixture", {"obstacles": [fixture]})
+#: A 60 mm fixture just past the panel's edge, between strokes 2 and 3: in the raster's U-turn.
+FIXTURE = {"box": {"center": [1.8, 1.32, 1.55], "size": [0.06, 0.06, 0.06]}, "name": "fixture"}
+#: A 40 mm clamp beside the panel's edge on stroke 2's line, where the gun paints past it.
+CLAMP = {"box": {"center": [1.74, 1.11, 1.609], "size": [0.04, 0.04, 0.04]}, "name": "clamp"}
+
+
+def test_a_fixture_in_a_u_turn_is_gone_round_by_moving_the_turn(tmp_path):
+    path = _with_cell(tmp_path, "fixture", {"obstacles": [FIXTURE]})
+    code, csv = _paint(tmp_path, path)
+    assert code == 0
+    assert_clear(least_clearances(path, csv), 0.02)  # every pair, between samples too
+    # the raster's own turn runs into it: the shipped panel's program, in the fixture's cell
+    _, plain_csv = _paint(tmp_path, JOBS / "panel.yaml")
+    plain = least_clearances(path, plain_csv, substeps=0)
+    hits = {k: d for k, d in plain.least.items() if k[1] == "fixture" and d < 0.02}
+    assert hits and min(hits.values()) < 0.0
+    (a, _), _ = min(hits.items(), key=lambda kv: kv[1])
+    table = np.genfromtxt(plain_csv, delimiter=",", names=True)
+    on = table["gun"] > 0.5
+    i = plain.worst[(a, "fixture")]
+    assert not on[i] and plain.stroke[:i][on[:i]].max() == 2  # after stroke 2's paint
+    # and the strokes are painted where they were: the same gun-on TCP lines
+    moved = np.genfromtxt(csv, delimiter=",", names=True)
+    for n in range(1, 9):
+        a_on = on & (table["stroke"] == n)
+        b_on = (moved["gun"] > 0.5) & (moved["stroke"] == n)
+        for c in ("x", "z"):
+            np.testing.assert_allclose(moved[c][b_on], table[c][a_on].mean(), atol=1e-4)
+        ends = [table["y"][a_on].min(), table["y"][a_on].max()]
+        got = [moved["y"][b_on].min(), moved["y"][b_on].max()]
+        step = np.abs(np.diff(table["y"][a_on])).max()
+        np.testing.assert_allclose(got, ends, atol=step)  # within a sample
+
+
+def test_a_clamp_on_a_stroke_is_refused_naming_the_stroke_and_the_clamp(tmp_path, capsys):
+    path = _with_cell(tmp_path, "clamp", {"obstacles": [CLAMP]})
     code, csv = _paint(tmp_path, path)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 3 and not csv.exists()
-    assert len(err) == 1 and "fixture" in err[0] and "after stroke" in err[0]
-    # the fixture is really hit: the same program, written anyway, by the test's own coal
-    stroke = int(err[0].split("after stroke ")[1].split()[0])
-    named = float(err[0].split("fixture ")[1].split(" mm apart")[0])
+    assert len(err) == 1 and "clamp" in err[0] and "on stroke 2" in err[0], err
+    # the clamp is really hit: the same program, written anyway, by the test's own coal
+    named = float(err[0].split("clamp ")[1].split(" mm apart")[0])
     code, csv = _paint(tmp_path, path, "--allow-violations")
     capsys.readouterr()
     assert code == 0 and csv.exists()
     found = least_clearances(path, csv, substeps=0)
-    hits = {k: d for k, d in found.least.items() if k[1] == "fixture" and d < 0.02}
+    hits = {k: d for k, d in found.least.items() if k[1] == "clamp" and d < 0.02}
     assert hits and all(a in GUN for a, _ in hits)  # the gun runs into it
     (a, _), d = min(hits.items(), key=lambda kv: kv[1])
     assert d < 0.0 and abs(d * 1e3 - named) <= 0.05 + 1e-6, (d, named)  # into it, as named
-    # ... in the turn after the stroke the message names: after its paint, before the next's
-    table = np.genfromtxt(csv, delimiter=",", names=True)
-    on = table["gun"] > 0.5
-    end = np.flatnonzero(on & (found.stroke == stroke)).max()
-    start = np.flatnonzero(on & (found.stroke == stroke + 1)).min()
-    assert end < found.worst[(a, "fixture")] < start
+    i = found.worst[(a, "clamp")]
+    assert found.stroke[i] == 2  # on the stroke the message names
     # and the check between samples sees what samples step over: around the contact, the same
     # program with every sample too close left out is clear at its samples, not between them
-    i = found.worst[(a, "fixture")]
-    rows = np.arange(i - 60, i + 60)
-    rows = rows[~found.close[rows]]
+    close = found.close
+    first, last = i, i
+    while first > 0 and close[first - 1]:
+        first -= 1
+    while last + 1 < len(close) and close[last + 1]:
+        last += 1
+    rows = np.r_[first - 20 : first, last + 1 : last + 21]
+    assert not close[rows].any()
     lines = csv.read_text().splitlines()
     sparse = tmp_path / "sparse.csv"
     sparse.write_text("\n".join([lines[0], *(lines[1 + r] for r in rows)]) + "\n")
@@ -402,16 +435,15 @@ def test_the_view_draws_the_obstacles_and_the_closest_approach(tmp_path):
 
 
 def test_a_batch_refuses_the_colliding_job_and_writes_the_others(tmp_path, capsys):
-    fixture = {"box": {"center": [1.8, 1.32, 1.55], "size": [0.06, 0.06, 0.06]}, "name": "fixture"}
-    bad = _with_cell(tmp_path, "fixture", {"obstacles": [fixture]})
+    bad = _with_cell(tmp_path, "clamp", {"obstacles": [CLAMP]})
     out = tmp_path / "batch"
     # in this process (the outcome is the executor's to pass on, tested in tests/batch)
     args = ["batch", str(bad), str(JOBS / "panel.yaml"), "--out-dir", str(out), "--workers", "1"]
     code = main([*args, "--quiet"])
     printed = capsys.readouterr().out
     assert code == 1
-    assert not (out / "fixture.csv").exists() and (out / "panel.csv").exists()
-    assert "clearance missed, nothing written" in printed and "fixture" in printed
+    assert not (out / "clamp.csv").exists() and (out / "panel.csv").exists()
+    assert "clearance missed, nothing written" in printed and "clamp" in printed
 
 
 def test_a_bracket_at_the_first_clearance_point_says_no_re_route_can_exist(tmp_path, capsys):

@@ -7,9 +7,18 @@ round, and is with the fan the other way (the same spray: the double-beta fan is
 The default suite checks the turn planner on that raster (the painted poses unchanged up to
 the fan's sign, the turns clear of the singularity); with ``SPRAYPLAN_SLOW=1`` the cylinder
 is painted through the CLI and every joint limit checked from the CSV by finite
-differences, and the parts that still cannot be painted with horizontal strokes (the two
-sphere caps: a singular pose in the middle of a stroke whichever way the fan lies; the
-inside corner: the wrist hits the other leg on a stroke) must be refused naming the stroke,
+differences.
+
+The inside 120 deg corner's turns (and its run-in and run-out) run on past the fold, where
+the wrist met the other leg: with the job's collision model :func:`plan_turns` moves such a
+turn away from the part. The default suite checks what a lift does to the raster (the
+painted poses and their spans' lengths unchanged, the later strokes' spans moved along by
+what the turn grew, the path still smooth where it joins the strokes); with
+``SPRAYPLAN_SLOW=1`` the corner is painted horizontally and every limit checked from the
+CSV. The two sphere caps cannot be painted with horizontal strokes by painter6 (in the
+middle of their lowest row no configuration puts the gun on the normal with the fan
+vertical, either way round: a bounded least-squares search from 100 seeds gets no nearer
+than 0.6 mm on the R 0.8 m cap); they must be refused naming that stroke and the pose,
 not a turn.
 """
 
@@ -26,8 +35,12 @@ from sprayplan.cli import main
 from sprayplan.errors import IKError
 from sprayplan.kinematics.ik import solve_path
 from sprayplan.painting.job import load_job
+from sprayplan.painting.motion import turns
 from sprayplan.painting.motion.program import paint_past, program_path
 from sprayplan.painting.motion.turns import SIGMA_TURN, plan_turns
+from sprayplan.painting.part.kinds import Panel
+from sprayplan.painting.settings import Brush, GunTiming, Raster
+from sprayplan.painting.toolpath.raster import lay_raster
 from tools import gen_parts as gp
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -118,11 +131,59 @@ def test_the_cylinder_plans_horizontally_within_every_limit(tmp_path, capsys):
     assert all(r <= 1.0 for r in ratios.values()), ratios
 
 
+def test_a_lifted_turn_keeps_the_strokes_and_moves_the_later_spans_along():
+    panel = Panel(center=[2.0, 0.2, 1.35], normal=[-1, 0, 0], up=[0, 0, 1], width=1.2, height=0.6)
+    raster = lay_raster(panel, Brush(fan_width=0.25, standoff=0.2, overlap=0.5), Raster())
+    gun = GunTiming(on_delay=0.03, off_delay=0.03)
+    free = turns._free_stretches(raster, gun)
+    n, i, lift = len(raster), 1, 0.1
+    w = turns._window(raster, free, i)
+    state = turns._State(np.zeros(n), turns.Rotation.identity(n), np.zeros((n, 3)))
+    _, lifted_state = turns._apply(raster, w, turns._Shape(lift=lift), state)
+    lifted = turns._changed(raster, lifted_state)
+    moved = np.linalg.norm(lifted.positions - raster.positions, axis=1)
+    # only the free stretch moves, by up to the lift, toward the robot's base
+    off = (raster.arc_length > free[i, 0]) & (raster.arc_length < free[i, 1])
+    assert moved[~off].max() == 0.0 and moved[off].max() == pytest.approx(lift, abs=1e-12)
+    assert np.all(lifted.positions[off, 0] <= raster.positions[off, 0] + 1e-15)
+    # arc lengths are the new chords; each span keeps its length; later ones move along
+    chords = np.linalg.norm(np.diff(lifted.positions, axis=0), axis=1)
+    np.testing.assert_allclose(np.diff(lifted.arc_length), chords, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.diff(lifted.paint_spans, axis=1), np.diff(raster.paint_spans, axis=1), atol=1e-9
+    )
+    grown = lifted.length - raster.length
+    assert grown > 1e-3  # the lift is across the turn: it lengthens it at second order
+    np.testing.assert_allclose(lifted.paint_spans[: i + 1], raster.paint_spans[: i + 1])
+    np.testing.assert_allclose(lifted.paint_spans[i + 1 :], raster.paint_spans[i + 1 :] + grown)
+    # the same points paint, at their new arc lengths (but for rounding at a span's ends)
+    same = lifted.gun_on(lifted.arc_length) == raster.gun_on(raster.arc_length)
+    assert np.count_nonzero(~same) <= 2 * raster.n_strokes
+    # C2: the lift's second differences grow from zero where it begins and ends and never
+    # step (a kink or a curvature step would jump by a good share of their largest)
+    second = np.linalg.norm(np.diff(lifted.positions - raster.positions, 2, axis=0), axis=1)
+    edge = np.flatnonzero(off)[[0, -1]]
+    assert second[edge[0] - 3] == 0.0 and second[edge[1] + 1] == 0.0
+    assert np.abs(np.diff(second)).max() < 0.2 * second.max()
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["l_inside", "cap_r08", "cap_r10_spec"])
+def test_the_inside_corner_plans_horizontally_within_every_limit(tmp_path, capsys):
+    job_path = write_job(tmp_path, "l_inside")
+    out = tmp_path / "out.csv"
+    assert main(["paint", str(job_path), "--out", str(out), "--no-film", "--quiet"]) == 0
+    capsys.readouterr()
+    ratios = csv_limit_ratios(load_job(job_path), out)
+    assert all(r <= 1.0 for r in ratios.values()), ratios
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["cap_r08", "cap_r10_spec"])
 def test_a_part_out_of_reach_is_refused_naming_the_stroke(tmp_path, name, capsys):
     job_path = write_job(tmp_path, name)
     out = tmp_path / "out.csv"
-    assert main(["paint", str(job_path), "--out", str(out), "--no-film", "--quiet"]) != 0
+    assert main(["paint", str(job_path), "--out", str(out), "--no-film", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "on stroke" in err and "in the turn" not in err, err
+    assert "no configuration puts the gun on the part's normal there" in err, err
+    assert not out.exists()

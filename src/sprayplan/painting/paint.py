@@ -498,7 +498,7 @@ class ProgramPlanner:
         # .motion.turns: the gun's orientation off the part chosen for the wrist, along the IK
         raster, _ = plan_turns(
             job.robot, raster, job.gun, job.approach, job.robot.home if seed is None else seed,
-            job.settings.ik,
+            job.settings.ik, cm,
         )  # fmt: skip
         return plan_program(
             job.robot,

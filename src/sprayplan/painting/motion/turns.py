@@ -19,10 +19,24 @@ pose, the turn rate and its derivative are unchanged where the gun leaves the pa
 back) and 1 over its middle. The candidate kept is the one whose IK (the turn and the next
 stroke, from the configuration the previous stroke ends in, within the joint limits) keeps
 the largest smallest singular value, the smallest rotation among those above
-:data:`SIGMA_TURN`. Turns already clear of it are left as they are (the same bits).
+:data:`SIGMA_TURN`.
+
+With the job's collision model the turn must also keep every body at the cell's clearance
+at the IK's samples (the gun may come down to the standoff only where it paints): an inside
+corner's turn, run on past the fold, brings the wrist into the other leg. A turn that keeps
+the wrist clear but collides is tried with its middle moved away from the part first, then
+the orientations are, and the first few of them that keep the wrist clear but collide are
+moved too (:data:`LIFTS`, each horizontally toward the robot's base, then back along the
+mean of the gun axes where the gun leaves the part and comes back; by the same plateau, so
+the path stays C2 where it joins the strokes); a lifted turn is longer, and every later
+stroke's paint span moves along by that much. The run-in before the first stroke and the
+run-out after the last are lifted the same way where the approach or the retract into them
+collides. Turns already clear are left as they are (the same bits).
 
 When no candidate gets through a turn because the next stroke cannot be reached from it,
-the error names the stroke, not the turn.
+the error names the stroke, not the turn, and the pose on it where the IK stops: a stroke
+whose painted poses no configuration reaches (a sphere cap's lowest row, the gun on the
+normal and the fan vertical, beyond painter6's wrist) cannot be painted in that direction.
 """
 
 from __future__ import annotations
@@ -31,17 +45,21 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
+from ...cell import CollisionModel
+from ...cell.check import are_valid
 from ...errors import IKError
 from ...kinematics.ik import IKSettings, solve_path
+from ...kinematics.ik_solver import solve_pose
 from ...kinematics.path import CartesianPath
 from ...kinematics.robot import Robot
 from ..settings import Approach, GunTiming
 from ..toolpath.raster import RasterPath
 from .program import paint_past, program_path
 
-__all__ = ["CANDIDATES", "SIGMA_TURN", "TurnPlan", "plan_turns"]
+__all__ = ["CANDIDATES", "LIFTS", "SIGMA_TURN", "TurnPlan", "plan_turns"]
 
 #: Smallest singular value of the TCP Jacobian a turn keeps at least, or is re-planned [-].
 #: (The shipped panel's and door's turns keep 0.20 and 0.14.)
@@ -57,6 +75,10 @@ CANDIDATES: tuple[tuple[float, float, float], ...] = tuple(
     for axis in ((0, 0, sign), (sign, 0, 0), (0, sign, 0))
 )
 
+#: How far the middle of a turn is moved back from the part, the nearest first, when every
+#: orientation that keeps the wrist clear brings the arm or the gun too near a body [m].
+LIFTS = (0.05, 0.10, 0.15, 0.20)
+
 _Z = np.array([0.0, 0.0, 1.0])  # the gun axis in the gun's frame
 _STEP = 0.005  # m between IK samples (the planner's is the paint speed x sample time)
 _EDGE = 0.3  # share of a free stretch at each end over which the rotation ramps in
@@ -71,10 +93,13 @@ class TurnPlan:
             where the IK did not get there).
         rotation_deg: (n_strokes - 1,) the angle of the candidate kept [deg] (0: the
             raster's own turn).
+        lift_m: (n_strokes - 1,) how far the middle of each turn was moved back from the
+            part [m] (0: where the raster laid it).
     """
 
     sigma: np.ndarray
     rotation_deg: np.ndarray
+    lift_m: np.ndarray
 
 
 def _plateau(x: np.ndarray) -> np.ndarray:
@@ -104,32 +129,207 @@ def _solve(robot, path: CartesianPath, q: np.ndarray, settings: IKSettings):
     return jp.s, jp.q, jp.min_sigma
 
 
-def _best_candidate(robot, window, q, settings, turn_length: float, base):
-    """The turn that keeps the wrist farthest from singular, the smallest rotation first.
+@dataclass(frozen=True)
+class _Shape:
+    """One candidate for a turn: the next strokes' roll, the turn's tilt and its lift.
 
-    The candidates: the next stroke's fan the other way round (the same spray) and/or the
-    turn tilted (:data:`CANDIDATES`); the first that clears :data:`SIGMA_TURN` is taken.
-    Returns ``(sigma_min, degrees turned, (phi, tilt) or None, the IK)`` or ``None``.
+    Attributes:
+        roll: rotation of the next stroke (and the rest) about the gun axis [rad]: 0 or
+            +-pi (the same spray: the fan is symmetric).
+        tilt: rotation vector of the turn's tilt in the gun's frame [rad], or ``None``.
+        lift: how far the middle of the turn moves away from the part [m].
+        to_robot: the lift's direction: horizontally toward the robot's base (``True``),
+            or back along the gun axes.
     """
-    best = None
-    if base is not None:
-        best = (float(base[2][base[0] <= turn_length].min()), 0.0, None, base)
+
+    roll: float = 0.0
+    tilt: tuple[float, float, float] | None = None
+    lift: float = 0.0
+    to_robot: bool = True
+
+    @property
+    def degrees(self) -> float:
+        """The angle the candidate turns the gun by [deg] (how far it is from the raster's)."""
+        tilt = 0.0 if self.tilt is None else float(np.degrees(np.linalg.norm(self.tilt)))
+        return abs(float(np.degrees(self.roll))) + tilt
+
+
+@dataclass(frozen=True)
+class _State:
+    """The raster's changes so far: (N,) roll [rad], N tilts, (N, 3) position offsets [m]."""
+
+    phi: np.ndarray
+    tilt: Rotation
+    shift: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Tried:
+    """A candidate's outcome: its IK over the window, and whether it is good enough.
+
+    Attributes:
+        shape: the candidate.
+        state: the whole raster's changes with it.
+        sigma: smallest singular value of the Jacobian over the turn [-].
+        clear: every IK sample of the turn keeps the cell's clearance (gun-on rules where
+            the previous stroke still paints).
+        q_end: (n,) the configuration at the window's end [rad].
+    """
+
+    shape: _Shape
+    state: _State
+    sigma: float
+    clear: bool
+    q_end: np.ndarray
+
+    @property
+    def good(self) -> bool:
+        """Clear of the singularity and of every body."""
+        return self.clear and self.sigma >= SIGMA_TURN
+
+    def better_than(self, other: _Tried | None) -> bool:
+        """Clear before colliding, then the larger smallest singular value."""
+        return other is None or (self.clear, self.sigma) > (other.clear, other.sigma)
+
+
+@dataclass(frozen=True)
+class _Window:
+    """One turn and the stroke after it, as raster indices.
+
+    Attributes:
+        k0, k1: the window's first and last raster points (the previous stroke's last
+            painting pose, the next stroke's last one).
+        off: raster points of the free stretch (the gun off).
+        after: raster points from the free stretch's end on.
+        x: (len(off),) each free point's share of the stretch [-].
+        back: (3,) unit vector away from the part: minus the mean of the gun axes where
+            the stretch begins and ends.
+        to_robot: (3,) unit vector from the middle of the stretch horizontally toward the
+            robot's base (``back`` where the turn is right above or below it).
+    """
+
+    k0: int
+    k1: int
+    off: np.ndarray
+    after: np.ndarray
+    x: np.ndarray
+    back: np.ndarray
+    to_robot: np.ndarray
+
+
+def _window(raster: RasterPath, free: np.ndarray, i: int) -> _Window:
+    """The window of turn ``i`` (from stroke ``i + 1`` to stroke ``i + 2``)."""
+    arc = raster.arc_length
+    k0 = max(0, int(np.searchsorted(arc, free[i, 0])) - 1)
+    last = len(free) - 1
+    k1 = int(np.searchsorted(arc, free[i + 1, 0])) if i < last else len(arc) - 1
+    off = np.flatnonzero((arc > free[i, 0]) & (arc < free[i, 1]))
+    after = np.flatnonzero(arc >= free[i, 1])
+    x = (arc[off] - free[i, 0]) / (free[i, 1] - free[i, 0])
+    axes = raster.rotations[[k0, int(after[0]) if len(after) else k1]].as_matrix()[:, :, 2]
+    back = -axes.sum(axis=0)
+    norm = float(np.linalg.norm(back))
+    back = back / norm if norm > 1e-9 else -axes[0]
+    middle = raster.positions[int(off[len(off) // 2])] if len(off) else raster.positions[k0]
+    home = np.array([-middle[0], -middle[1], 0.0])  # the robot's base is its frame's origin
+    norm = float(np.linalg.norm(home))
+    return _Window(k0, k1, off, after, x, back, home / norm if norm > 1e-9 else back)
+
+
+def _apply(raster: RasterPath, w: _Window, shape: _Shape, state: _State):
+    """The window's path with ``shape`` applied on top of ``state``, and the new state.
+
+    The roll ramps in over the free stretch and holds on the strokes after it; the tilt
+    ``exp(w(x) v)`` and the lift ``w(x) lift back`` (``w`` the plateau) are 0 with their
+    first two derivatives where the gun leaves the part and comes back.
+    """
+    phi, tilt, shift = state.phi, state.tilt, state.shift
+    if shape.roll:
+        phi = phi.copy()
+        phi[w.off] += shape.roll * _ramp(w.x)
+        phi[w.after] += shape.roll
+    if shape.tilt is not None:
+        quat = tilt.as_quat()
+        rv = _plateau(w.x)[:, None] * np.asarray(shape.tilt)
+        quat[w.off] = (tilt[w.off] * Rotation.from_rotvec(rv)).as_quat()
+        tilt = Rotation.from_quat(quat)
+    if shape.lift:
+        shift = shift.copy()
+        away = w.to_robot if shape.to_robot else w.back
+        shift[w.off] += shape.lift * _plateau(w.x)[:, None] * away
+    new = _State(phi, tilt, shift)
+    sl = slice(w.k0, w.k1 + 1)
+    rot = raster.rotations[sl] * Rotation.from_rotvec(np.outer(phi[sl], _Z)) * tilt[sl]
+    return CartesianPath(raster.positions[sl] + shift[sl], rot), new
+
+
+def _try(robot, raster, w, shape, state, q, settings, cm) -> _Tried | None:
+    """Follow the IK over the window with ``shape``; ``None`` where it fails."""
+    path, new = _apply(raster, w, shape, state)
+    got = _solve(robot, path, q, settings)
+    if got is None:
+        return None
+    s, Q, sig = got
+    chords = np.linalg.norm(np.diff(path.positions, axis=0), axis=1)
+    w_arc = np.concatenate([[0.0], np.cumsum(chords)])
+    first_off = int(w.off[0]) - w.k0 if len(w.off) else 1
+    back_on = int(w.after[0]) - w.k0 if len(w.after) else len(w_arc) - 1
+    s_off, s_on = w_arc[max(first_off - 1, 0)], w_arc[min(back_on, len(w_arc) - 1)]
+    turn = s <= s_on  # a collision on the next stroke's painted poses is not the turn's
+    clear = cm is None or bool(are_valid(cm, Q[turn], s[turn] <= s_off).all())
+    return _Tried(shape, new, float(sig[turn].min()), clear, Q[-1])
+
+
+def _shapes() -> list[_Shape]:
+    """The orientation candidates, the smallest first: fan the other way round, tilts."""
+    out = []
     for roll in (0.0, np.pi, -np.pi):
         for v in (None, *CANDIDATES):
-            if roll == 0.0 and v is None:
-                continue
-            path_w, p, t = window(roll, None if v is None else np.asarray(v))
-            got = _solve(robot, path_w, q, settings)
-            if got is None:
-                continue
-            low = float(got[2][got[0] <= turn_length].min())
-            deg = abs(np.degrees(roll)) + (0.0 if v is None else np.degrees(np.linalg.norm(v)))
-            if best is None or low > best[0]:
-                best = (low, deg, (p, t), got)
-            if low >= SIGMA_TURN:
-                break  # the smallest rotation that clears it
-        if best is not None and best[0] >= SIGMA_TURN:
-            break
+            if roll or v is not None:
+                out.append(_Shape(roll, v))
+    return out
+
+
+def _best(robot, raster, w, state, q, settings, cm, base: _Tried | None) -> _Tried | None:
+    """The first candidate clear of the singularity and of every body, else the best.
+
+    A raster's turn that keeps the wrist clear but collides is lifted first; then the
+    orientations (:func:`_shapes`), and the first few of those that keep the wrist clear
+    but collide are lifted too (:data:`LIFTS`).
+    """
+    best = base
+    if base is not None and not base.clear and base.sigma >= SIGMA_TURN:
+        got = _lifted(robot, raster, w, [base.shape], state, q, settings, cm, best)
+        if got is not None and got.good:
+            return got
+        best = got if got is not None and got.better_than(best) else best
+    colliding: list[_Shape] = []
+    for shape in _shapes():
+        got = _try(robot, raster, w, shape, state, q, settings, cm)
+        if got is None:
+            continue
+        if got.good:
+            return got
+        if got.better_than(best):
+            best = got
+        if not got.clear and got.sigma >= SIGMA_TURN and len(colliding) < 3:
+            colliding.append(shape)
+    return _lifted(robot, raster, w, colliding, state, q, settings, cm, best)
+
+
+def _lifted(robot, raster, w, shapes, state, q, settings, cm, best) -> _Tried | None:
+    """The first of ``shapes`` lifted (:data:`LIFTS`, both ways) that is good, else the best."""
+    for lift in LIFTS:
+        for to_robot in (True, False):
+            for shape in shapes:
+                lifted = dataclasses.replace(shape, lift=lift, to_robot=to_robot)
+                got = _try(robot, raster, w, lifted, state, q, settings, cm)
+                if got is None:
+                    continue
+                if got.good:
+                    return got
+                if got.better_than(best):
+                    best = got
     return best
 
 
@@ -140,8 +340,9 @@ def plan_turns(
     approach: Approach,
     seed_q: np.ndarray,
     settings: IKSettings | None = None,
+    collision: CollisionModel | None = None,
 ) -> tuple[RasterPath, TurnPlan]:
-    """The raster with each turn's orientation off the part chosen for the wrist.
+    """The raster with each turn's orientation (and, if it must, its path) chosen for the arm.
 
     Args:
         robot: the robot, its TCP at the gun tip.
@@ -150,11 +351,13 @@ def plan_turns(
         approach: the approach (the program path the planner's IK starts along).
         seed_q: (n,) the IK seed of the program path's first point [rad].
         settings: IK settings.
+        collision: the job's collision model; ``None``: turns are chosen for the wrist
+            alone.
 
     Returns:
         ``(raster, plan)``: ``raster`` itself when every turn is clear of :data:`SIGMA_TURN`
-        (or the IK does not get to it), otherwise a copy with the re-planned turns'
-        orientations.
+        and of every body (or the IK does not get to it), otherwise a copy with the
+        re-planned turns' orientations and positions.
 
     Raises:
         IKError: no candidate turn from a stroke gets the gun along the next one (the
@@ -162,68 +365,146 @@ def plan_turns(
     """
     settings = settings or IKSettings()
     n_turns = raster.n_strokes - 1
-    sigma = np.full(n_turns, np.nan)
-    angle = np.zeros(n_turns)
+    sigma, angle, lifted = np.full(n_turns, np.nan), np.zeros(n_turns), np.zeros(n_turns)
     free = _free_stretches(raster, gun)
     if n_turns < 1 or not np.all(free[:, 1] > free[:, 0]):
-        return raster, TurnPlan(sigma, angle)
-    # the planner's IK, from the seed along the approach and the first stroke
+        return raster, TurnPlan(sigma, angle, lifted)
+    given = raster
+    raster, q = _lead(robot, raster, approach, gun, seed_q, settings, collision)
+    if q is None:
+        return given, TurnPlan(sigma, angle, lifted)  # the planner says where
+    free = _free_stretches(raster, gun)
+    n = len(raster.arc_length)
+    state = _State(np.zeros(n), Rotation.identity(n), np.zeros((n, 3)))
+    changed = False
+    for i in range(n_turns):
+        w = _window(raster, free, i)
+        q_last = q  # where the gun goes off before the last turn: the run-out's IK starts there
+        base = _try(robot, raster, w, _Shape(), state, q, settings, collision)
+        got = base if base is not None and base.good else None
+        if got is None:
+            got = _best(robot, raster, w, state, q, settings, collision, base)
+        if got is None:
+            raise _unreachable(robot, raster, gun, i, _apply(raster, w, _Shape(), state)[0], q,
+                               settings)  # fmt: skip
+        if got is not base:
+            state, changed = got.state, True
+        sigma[i], angle[i], lifted[i], q = got.sigma, got.shape.degrees, got.shape.lift, got.q_end
+    if changed:
+        raster = _changed(raster, state)
+    start = float(raster.arc_length[_window(raster, _free_stretches(raster, gun), n_turns - 1).k0])
+    raster = _tail(robot, raster, approach, gun, (start, q_last), settings, collision)
+    return raster, TurnPlan(sigma, angle, lifted)  # the given one unless something moved
+
+
+def _lead(robot, raster, approach, gun, seed_q, settings, cm) -> tuple[RasterPath, object]:
+    """The raster with its run-in clear, and the configuration where stroke 1's gun goes off.
+
+    The planner's IK from the seed along the approach and the first stroke. Where that
+    brings the arm or the gun too near a body (an inside corner's first stroke runs in from
+    past the fold), the run-in is moved away from the part (:data:`LIFTS`, toward the
+    robot's base, then back along the gun axis), fully at the raster's start and not at all,
+    with two zero derivatives, where the gun comes on. Returns ``(raster, q or None)``:
+    ``None`` where the IK does not get there (the planner says where).
+    """
+    n = len(raster.arc_length)
+    on = float(raster.paint_spans[0, 0] - paint_past(gun, raster)[0, 0])
+    k = np.flatnonzero(raster.arc_length < on)
+    w = _ramp((1.0 - raster.arc_length[k] / on) / _EDGE)[:, None]
+    start = raster.positions[0]
+    back = -raster.rotations[0].as_matrix()[:, 2]
+    home = np.array([-start[0], -start[1], 0.0])
+    ways = [back] if np.linalg.norm(home) < 1e-9 else [home / np.linalg.norm(home), back]
+    first = None
+    for lift in (0.0, *LIFTS):
+        for away in ways[:1] if lift == 0.0 else ways:
+            shift = np.zeros((n, 3))
+            shift[k] = lift * w * away
+            lifted = raster
+            if lift:
+                lifted = _changed(raster, _State(np.zeros(n), Rotation.identity(n), shift))
+            got = _lead_ik(robot, lifted, approach, gun, seed_q, settings, cm)
+            if got is None:
+                continue
+            if first is None:
+                first = (lifted, got[0])
+            if got[1]:
+                return lifted, got[0]
+    return first if first is not None else (raster, None)
+
+
+def _tail(robot, raster, approach, gun, where, settings, cm) -> RasterPath:
+    """The raster with its run-out clear: :func:`_lead`'s mirror image.
+
+    ``where`` is ``(s, q)``: a raster arc length before the last stroke where the IK is at
+    configuration ``q`` (the last turn's start), from which the IK follows the program to
+    its end. The raster itself when that is clear, or when no lift clears it (the
+    planner's check then says where it collides).
+    """
+    if cm is None:
+        return raster
+    n = len(raster.arc_length)
+    off = float(raster.paint_spans[-1, 1] + paint_past(gun, raster)[-1, 1])
+    k = np.flatnonzero(raster.arc_length > off)
+    x = (raster.arc_length[k] - off) / (raster.length - off)
+    w = _ramp(x / _EDGE)[:, None]
+    end = raster.positions[-1]
+    back = -raster.rotations[-1].as_matrix()[:, 2]
+    home = np.array([-end[0], -end[1], 0.0])
+    ways = [back] if np.linalg.norm(home) < 1e-9 else [home / np.linalg.norm(home), back]
+    for lift in (0.0, *LIFTS):
+        for away in ways[:1] if lift == 0.0 else ways:
+            lifted = raster
+            if lift:
+                shift = np.zeros((n, 3))
+                shift[k] = lift * w * away
+                lifted = _changed(raster, _State(np.zeros(n), Rotation.identity(n), shift))
+            prog = program_path(lifted, approach)
+            u0 = float(prog.path.u_of_s(prog.spray_spans[:1, 0])[0]) - float(
+                lifted.paint_spans[0, 0]
+            )
+            path = prog.path
+            k0 = int(np.searchsorted(path.u_waypoints, where[0] + u0))
+            tail = CartesianPath(path.positions[k0:], path.rotations[k0:])
+            got = _solve(robot, tail, where[1], settings)
+            if got is None:
+                continue
+            s_tail = got[0] + float(path.s_of_u(np.array([path.u_waypoints[k0]]))[0])
+            if bool(are_valid(cm, got[1], prog.gun_on(s_tail)).all()):
+                return lifted
+    return raster
+
+
+def _lead_ik(robot, raster, approach, gun, seed_q, settings, cm):
+    """``(q where stroke 1's gun goes off, clear)`` along the planner's IK, or ``None``."""
+    free = _free_stretches(raster, gun)
     prog = program_path(raster, approach)
     path = prog.path
     u_offset = float(path.u_of_s(prog.spray_spans[:1, 0])[0]) - float(raster.paint_spans[0, 0])
     s_first = float(path.s_of_u(np.array([free[0, 0] + u_offset]))[0])
-    lead = _solve(robot, _sub_path(path, s_first), np.asarray(seed_q, dtype=float), settings)
-    if lead is None:
-        return raster, TurnPlan(sigma, angle)  # the planner says where
-    q = lead[1][-1]
-    arc, P = raster.arc_length, raster.positions
-    base_rot = raster.rotations
-    phi = np.zeros(len(arc))  # roll about the gun axis [rad]: 0 or +-pi on the strokes
-    tilt = Rotation.identity(len(arc))  # the candidates' tilts off the part
-    changed = False
-    for i in range(n_turns):
-        # the window: this turn's free stretch and the next stroke, to the next free stretch
-        k0 = max(0, int(np.searchsorted(arc, free[i, 0])) - 1)  # the stroke's pose there
-        k1 = int(np.searchsorted(arc, free[i + 1, 0])) if i + 1 < n_turns else len(arc) - 1
-        off = np.flatnonzero((arc > free[i, 0]) & (arc < free[i, 1]))
-        after = np.flatnonzero(arc >= free[i, 1])
-        turn_length = free[i, 1] - arc[k0]
-        x = (arc[off] - free[i, 0]) / (free[i, 1] - free[i, 0])
+    got = _solve(robot, _sub_path(path, s_first), np.asarray(seed_q, dtype=float), settings)
+    if got is None:
+        return None
+    s, Q, _ = got
+    clear = cm is None or bool(are_valid(cm, Q, prog.gun_on(s)).all())
+    return Q[-1], clear
 
-        def window(roll: float, v, k0=k0, k1=k1, off=off, after=after, x=x, phi=phi, tilt=tilt):
-            """The window's path, the next stroke rolled by ``roll`` [rad], the turn tilted.
 
-            The tilt is ``exp(w(x) v)``; also returns the whole raster's ``(phi, tilt)``.
-            """
-            p = phi.copy()
-            p[off] += roll * _ramp(x)
-            p[after] += roll
-            t = tilt
-            if v is not None:
-                t = Rotation.from_quat(tilt.as_quat())
-                q_t = t.as_quat()
-                q_t[off] = (t[off] * Rotation.from_rotvec(_plateau(x)[:, None] * v)).as_quat()
-                t = Rotation.from_quat(q_t)
-            rot = base_rot[k0 : k1 + 1] * Rotation.from_rotvec(np.outer(p[k0 : k1 + 1], _Z))
-            rot = rot * t[k0 : k1 + 1]
-            return CartesianPath(P[k0 : k1 + 1], rot), p, t
-
-        path_w, _, _ = window(0.0, None)
-        base = _solve(robot, path_w, q, settings)
-        if base is not None and base[2][base[0] <= turn_length].min() >= SIGMA_TURN:
-            sigma[i], q = base[2][base[0] <= turn_length].min(), base[1][-1]
-            continue
-        best = _best_candidate(robot, window, q, settings, turn_length, base)
-        if best is None:
-            raise _unreachable(robot, i, window(0.0, None)[0], q, settings)
-        low, deg, kept, got = best
-        if kept is not None:
-            (phi, tilt), changed = kept, True
-        sigma[i], angle[i], q = low, deg, got[1][-1]
-    if not changed:
-        return raster, TurnPlan(sigma, angle)
-    rot = base_rot * Rotation.from_rotvec(np.outer(phi, _Z)) * tilt
-    return dataclasses.replace(raster, rotations=rot), TurnPlan(sigma, angle)
+def _changed(raster: RasterPath, state: _State) -> RasterPath:
+    """The raster with the turns' changes: poses, and arc lengths where a turn was lifted."""
+    rot = raster.rotations * Rotation.from_rotvec(np.outer(state.phi, _Z)) * state.tilt
+    if not state.shift.any():
+        return dataclasses.replace(raster, rotations=rot)
+    positions = raster.positions + state.shift
+    chords = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(chords)])
+    # a lifted turn is longer: every later stroke starts that much further along
+    grown = arc - raster.arc_length
+    first = np.searchsorted(raster.arc_length, raster.paint_spans[:, 0])
+    spans = raster.paint_spans + grown[first][:, None]
+    return dataclasses.replace(
+        raster, positions=positions, rotations=rot, arc_length=arc, paint_spans=spans
+    )
 
 
 def _ramp(x: np.ndarray) -> np.ndarray:
@@ -238,13 +519,56 @@ def _sub_path(path: CartesianPath, s_end: float) -> CartesianPath:
     return CartesianPath(path.positions[:k], path.rotations[:k])
 
 
-def _unreachable(robot, i, window, q, settings) -> IKError:
-    """The error when no turn from stroke ``i + 1`` gets the gun along stroke ``i + 2``."""
+def _unreachable(robot, raster, gun, i, window, q, settings) -> IKError:
+    """The error when no turn from stroke ``i + 1`` gets the gun along stroke ``i + 2``.
+
+    Where the stroke itself cannot be painted (the IK along its painted poses alone fails
+    with the fan either way round), the message names the pose on the stroke where it
+    fails, and says when no configuration reaches that pose at all; otherwise the place in
+    the window where the planner's IK stops.
+    """
+    stroke = _painted(raster, gun, i + 1)
+    failures = []
+    for roll in (0.0, np.pi):
+        path = CartesianPath(stroke.positions, stroke.rotations * Rotation.from_rotvec(roll * _Z))
+        try:
+            solve_path(robot, path, path.sample(min(_STEP, path.length / 4)), q, settings)
+        except IKError as exc:
+            failures.append((exc.arc_length, path, exc))
+        else:
+            break
+    else:  # neither fan sign paints the stroke: say where it stops, the farther of the two
+        s, path, exc = max(failures, key=lambda f: f[0])
+        x, y, z = path.position(np.array([s]))[0]
+        place = f"on stroke {i + 2} at ({x:.3f}, {y:.3f}, {z:.3f}) m"
+        if not any(_reaches(robot, f[1], s, q, settings) for f in failures):
+            place += (
+                " (no configuration puts the gun on the part's normal there with the fan "
+                "across the strokes, either way round)"
+            )
+        return exc.at(f"IK failed {place}")
     place = f"IK failed on stroke {i + 2} (no orientation of the turn before it reaches it)"
     try:
         solve_path(robot, window, window.sample(min(_STEP, window.length / 4)), q, settings)
     except IKError as exc:
         x, y, z = window.position(np.array([exc.arc_length]))[0]
-        place = f"{place} at ({x:.3f}, {y:.3f}, {z:.3f}) m"
-        return exc.at(place)
+        return exc.at(f"{place} at ({x:.3f}, {y:.3f}, {z:.3f}) m")
     return IKError(0, 0.0, 0, (0.0, 0.0), "reach", place=place)
+
+
+def _painted(raster: RasterPath, gun: GunTiming, j: int) -> CartesianPath:
+    """Stroke ``j + 1``'s poses where the gun paints (paint past the outline included)."""
+    past = paint_past(gun, raster)
+    lo, hi = raster.paint_spans[j, 0] - past[j, 0], raster.paint_spans[j, 1] + past[j, 1]
+    k = np.flatnonzero((raster.arc_length >= lo) & (raster.arc_length <= hi))
+    return CartesianPath(raster.positions[k], raster.rotations[k])
+
+
+def _reaches(robot, path: CartesianPath, s: float, q, settings) -> bool:
+    """Whether any configuration within the limits puts the TCP at ``path``'s pose at ``s``."""
+    p, rot = path.pose(np.array([s]))
+    try:
+        solve_pose(robot, pin.SE3(rot.as_matrix()[0], p[0]), q, settings)
+    except IKError:
+        return False
+    return True
