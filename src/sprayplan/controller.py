@@ -44,6 +44,7 @@ __all__ = [
     "ControllerSettings",
     "read_controller",
     "program_name",
+    "plans_under_margin",
 ]
 
 #: The controller types, in the order the messages list them.
@@ -243,6 +244,17 @@ class ControllerSettings:
     def offsets_deg(self, n: int) -> tuple[float, ...]:
         """(n,) offset per joint [deg] (0 where not given)."""
         return self.joint_offset_deg if self.joint_offset_deg is not None else (0.0,) * n
+
+
+def plans_under_margin(source: Any, writes_program: bool = False) -> bool:
+    """Whether ``source`` (a job or a scenario) is planned ``controller.margin`` under its limits.
+
+    It is when a controller program is written from the plan, and whenever the file has a
+    ``controller:`` section, so that every output of that file (a CSV included) exports to
+    a program that holds the limits (:func:`sprayplan.export.controllers.jobs.for_controller`
+    does the planning; this is the one place that says when).
+    """
+    return writes_program or getattr(source, "controller", None) is not None
 
 
 def program_name(settings: ControllerSettings, language: str, fallback: str) -> str:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..controller import plans_under_margin
 from ..errors import AcceptanceError, LimitViolation, OutputError, ScenarioError, SprayPlanError
 from ..export import check_output_path, write_csv
 from ..painting.job import is_job_file, load_job
@@ -175,7 +176,7 @@ def _as_planned(source):
     ``controller.margin`` under its limits when the file has a ``controller:`` section, so that
     its CSV exports to a controller program.
     """
-    if source.controller is None:
+    if not plans_under_margin(source):
         return source
     from ..export.controllers.jobs import for_controller
 

@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
-from ..controller import PROGRAM_FORMATS, PROGRAM_SUFFIXES
+from ..controller import PROGRAM_FORMATS, PROGRAM_SUFFIXES, plans_under_margin
 from ..errors import AcceptanceError, LimitViolation, OutputError, SprayPlanError
 from ..export import (
     STDOUT,
@@ -185,7 +185,7 @@ def _cmd_plan(args: argparse.Namespace, progress: _Progress | None) -> int:
     fmt, lang = _format(args, out), _language(args, out)
     scenario = load_scenario(args.scenario)
     planned = scenario
-    if lang is not None or scenario.controller is not None:
+    if plans_under_margin(scenario, lang is not None):
         from ..export.controllers.jobs import for_controller
 
         planned = for_controller(scenario)  # the margin a controller's rounding takes
@@ -324,7 +324,7 @@ def _cmd_paint(args: argparse.Namespace, progress: _Progress | None) -> int:
         raise OutputError("--map needs the film; drop --no-film")
     job = load_job(args.job)
     planned = job
-    if lang is not None or job.controller is not None:
+    if plans_under_margin(job, lang is not None):
         from ..export.controllers.jobs import for_controller
 
         planned = for_controller(job)  # the margin a controller's rounding takes
@@ -611,7 +611,9 @@ def _cmd_export(args: argparse.Namespace) -> int:
             raise OutputError(
                 f"{args.trajectory}: its joints are not those of {scenario.robot.name}"
             )
-        program = plan_program(scenario, table.trajectory, out, lang, args.allow_violations)
+        program = plan_program(
+            scenario, table.trajectory, out, lang, args.allow_violations, from_csv=True
+        )
     if "json" in outputs:
         doc = _json_bytes(program.to_dict())
         write_output(outputs["json"], lambda f: f.write(doc))

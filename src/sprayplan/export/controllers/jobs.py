@@ -124,7 +124,9 @@ def _write(
     language: str | None,
     check: RebuiltCheck | None,
     allow_violations: bool,
+    from_csv: bool = False,
 ) -> JobProgram:
+    """Write and verify the program; a CSV's violation says how to plan one that holds."""
     settings = settings_of(source)
     try:
         report = write_controller_program(
@@ -137,6 +139,8 @@ def _write(
             default_name=source.name,
         )
     except LimitViolation as exc:
+        if not from_csv:  # planned here, under the margin: the message says enough
+            raise
         hint = (
             f"a controller program is planned controller.margin ({100 * settings.margin:g} %) "
             "under the limits: plan it with --out PROG.ext, or give the file a controller: "
@@ -160,10 +164,16 @@ def plan_program(
     out: str | os.PathLike[str],
     language: str | None = None,
     allow_violations: bool = False,
+    *,
+    from_csv: bool = False,
 ) -> JobProgram:
-    """Write a scenario's planned ``trajectory`` (planned :func:`for_controller`)."""
+    """Write a scenario's planned ``trajectory`` (planned :func:`for_controller`).
+
+    ``from_csv``: the trajectory was read back from a CSV (``sprayplan export``); a limit it
+    breaks then comes with how to plan one that holds.
+    """
     inp = ControllerInput.from_trajectory(trajectory, scenario.robot, scenario.limits)
-    return _write(inp, scenario, out, language, None, allow_violations)
+    return _write(inp, scenario, out, language, None, allow_violations, from_csv)
 
 
 def paint_program(
@@ -235,4 +245,5 @@ def csv_program(
         trajectory, job.robot, job.limits, tuple(events), knots_to_keep(gun, stroke), gun
     )
     planned = calibrated(job, trajectory.q, gun, trajectory.dt) if film else job
-    return _write(inp, job, out, language, RebuiltCheck(planned, film=film), allow_violations)
+    check = RebuiltCheck(planned, film=film)
+    return _write(inp, job, out, language, check, allow_violations, from_csv=True)
