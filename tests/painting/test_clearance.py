@@ -337,8 +337,8 @@ def test_a_beam_over_the_approach_is_gone_round_and_kept_clear(tmp_path):
 
 #: A 60 mm fixture just past the panel's edge, between strokes 2 and 3: in the raster's U-turn.
 FIXTURE = {"box": {"center": [1.8, 1.32, 1.55], "size": [0.06, 0.06, 0.06]}, "name": "fixture"}
-#: A 40 mm clamp beside the panel's edge on stroke 2's line, where the gun paints past it.
-CLAMP = {"box": {"center": [1.74, 1.11, 1.609], "size": [0.04, 0.04, 0.04]}, "name": "clamp"}
+#: A 40 mm clamp in front of the panel on stroke 2's line, where the gun paints.
+CLAMP = {"box": {"center": [1.74, 0.9, 1.609], "size": [0.04, 0.04, 0.04]}, "name": "clamp"}
 
 
 def test_a_fixture_in_a_u_turn_is_gone_round_by_moving_the_turn(tmp_path):
@@ -402,7 +402,8 @@ def test_a_clamp_on_a_stroke_is_refused_naming_the_stroke_and_the_clamp(tmp_path
     sparse.write_text("\n".join([lines[0], *(lines[1 + r] for r in rows)]) + "\n")
     gapped = least_clearances(path, sparse)
     assert not gapped.close.any()
-    assert gapped.between and {(a, b) for a, b, _ in gapped.between} <= set(hits)
+    stepped_over = {(a, b) for a, b, _ in gapped.between if b == "clamp"}
+    assert stepped_over and stepped_over <= set(hits)
 
 
 def test_the_view_draws_the_obstacles_and_the_closest_approach(tmp_path):

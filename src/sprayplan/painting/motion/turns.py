@@ -258,9 +258,19 @@ def _apply(raster: RasterPath, w: _Window, shape: _Shape, state: _State):
         away = w.to_robot if shape.to_robot else w.back
         shift[w.off] += shape.lift * _plateau(w.x)[:, None] * away
     new = _State(phi, tilt, shift)
-    sl = slice(w.k0, w.k1 + 1)
-    rot = raster.rotations[sl] * Rotation.from_rotvec(np.outer(phi[sl], _Z)) * tilt[sl]
-    return CartesianPath(raster.positions[sl] + shift[sl], rot), new
+    k = _window_points(w)
+    rot = raster.rotations[k] * Rotation.from_rotvec(np.outer(phi[k], _Z)) * tilt[k]
+    return CartesianPath(raster.positions[k] + shift[k], rot), new
+
+
+def _window_points(w: _Window) -> np.ndarray:
+    """Every other raster point of the window, both ends kept.
+
+    The candidates' IK runs every :data:`_STEP` (5 mm), so the raster's 2 mm points are
+    more than the path through them needs, and building that path is most of a candidate's
+    cost.
+    """
+    return np.r_[np.arange(w.k0, w.k1, 2), w.k1]
 
 
 def _try(robot, raster, w, shape, state, q, settings, cm) -> _Tried | None:
@@ -272,9 +282,10 @@ def _try(robot, raster, w, shape, state, q, settings, cm) -> _Tried | None:
     s, Q, sig = got
     chords = np.linalg.norm(np.diff(path.positions, axis=0), axis=1)
     w_arc = np.concatenate([[0.0], np.cumsum(chords)])
-    first_off = int(w.off[0]) - w.k0 if len(w.off) else 1
-    back_on = int(w.after[0]) - w.k0 if len(w.after) else len(w_arc) - 1
-    s_off, s_on = w_arc[max(first_off - 1, 0)], w_arc[min(back_on, len(w_arc) - 1)]
+    k = _window_points(w)
+    first_off = int(np.searchsorted(k, w.off[0])) if len(w.off) else 1
+    back_on = int(np.searchsorted(k, w.after[0])) if len(w.after) else len(k) - 1
+    s_off, s_on = w_arc[max(first_off - 1, 0)], w_arc[min(back_on, len(k) - 1)]
     turn = s <= s_on  # a collision on the next stroke's painted poses is not the turn's
     clear = cm is None or bool(are_valid(cm, Q[turn], s[turn] <= s_off).all())
     return _Tried(shape, new, float(sig[turn].min()), clear, Q[-1])
@@ -424,6 +435,8 @@ def _lead(robot, raster, approach, gun, seed_q, settings, cm) -> tuple[RasterPat
             if lift:
                 lifted = _changed(raster, _State(np.zeros(n), Rotation.identity(n), shift))
             got = _lead_ik(robot, lifted, approach, gun, seed_q, settings, cm)
+            if got is None and not lift:
+                return raster, None  # out of reach, not in the way: nothing to lift for
             if got is None:
                 continue
             if first is None:
@@ -467,6 +480,8 @@ def _tail(robot, raster, approach, gun, where, settings, cm) -> RasterPath:
             k0 = int(np.searchsorted(path.u_waypoints, where[0] + u0))
             tail = CartesianPath(path.positions[k0:], path.rotations[k0:])
             got = _solve(robot, tail, where[1], settings)
+            if got is None and not lift:
+                return raster  # out of reach, not in the way: the planner says where
             if got is None:
                 continue
             s_tail = got[0] + float(path.s_of_u(np.array([path.u_waypoints[k0]]))[0])
