@@ -51,8 +51,9 @@ bench: $(STAMP)  ## benchmarks against the peers (TOPP-RA, naive film, serial ba
 	$(BIN)/python bench/paint.py
 	$(BIN)/python bench/parts.py
 
-lint: $(STAMP)  ## ruff over the source, the tests, the benchmarks and the examples
+lint: $(STAMP)  ## ruff (lint and format) over the source, the tests, the benchmarks and the examples
 	$(BIN)/python -m ruff check src tests bench examples tools
+	$(BIN)/python -m ruff format --check src tests bench examples tools
 
 DOCS_STAMP := $(VENV)/.docs-installed
 

@@ -71,9 +71,7 @@ def run_part(name: str, folder: Path, timeout: float = _TIMEOUT) -> dict:
     row["error"] = err[-1] if err else ""
     if doc.is_file():
         summary = json.loads(doc.read_text())
-        row["planning_s"] = sum(
-            v for k, v in summary.get("timings_s", {}).items() if ":" not in k
-        )
+        row["planning_s"] = sum(v for k, v in summary.get("timings_s", {}).items() if ":" not in k)
         row["strokes"] = summary.get("strokes")
         row["samples"] = summary.get("samples")
         row["direction"] = summary.get("direction")

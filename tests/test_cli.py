@@ -29,6 +29,7 @@ def _default_sigint() -> None:
     it, and an ignored SIGINT is inherited: Python then installs no KeyboardInterrupt)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
+
 def test_robots_lists_the_builtins(capsys):
     assert main(["robots"]) == 0
     out = capsys.readouterr().out

@@ -140,8 +140,9 @@ class ControllerSettings:
     def __post_init__(self) -> None:
         if self.type is not None and self.type not in LANGUAGES:
             raise _fail(
-                "type", self.type, f"unknown controller type {self.type!r}; valid: "
-                + ", ".join(LANGUAGES)
+                "type",
+                self.type,
+                f"unknown controller type {self.type!r}; valid: " + ", ".join(LANGUAGES),
             )
         if self.period is not None:
             p = _real("period", self.period, "s")
@@ -166,8 +167,7 @@ class ControllerSettings:
                 raise _fail(
                     "name",
                     self.name,
-                    "must be a letter followed by letters, digits or _, got "
-                    + describe(self.name),
+                    "must be a letter followed by letters, digits or _, got " + describe(self.name),
                 )
         if self.joint_sign is not None:
             signs = tuple(_real(f"joint_sign[{i}]", s, "-") for i, s in enumerate(self.joint_sign))
@@ -191,9 +191,7 @@ class ControllerSettings:
         object.__setattr__(self, "gain", gain)
         margin = _real("margin", self.margin, "a fraction")
         if not 0.0 <= margin < 0.05:
-            raise _fail(
-                "margin", self.margin, f"must be in [0, 0.05) (a fraction), got {margin:g}"
-            )
+            raise _fail("margin", self.margin, f"must be in [0, 0.05) (a fraction), got {margin:g}")
         object.__setattr__(self, "margin", margin)
 
     def for_language(self, language: str) -> ControllerSettings:
@@ -204,8 +202,11 @@ class ControllerSettings:
                 do not fit ``language`` (naming the field).
         """
         if language not in LANGUAGES:
-            raise _fail("type", language, f"unknown controller type {language!r}; valid: "
-                        + ", ".join(LANGUAGES))
+            raise _fail(
+                "type",
+                language,
+                f"unknown controller type {language!r}; valid: " + ", ".join(LANGUAGES),
+            )
         if self.type is not None and self.type != language:
             raise _fail(
                 "type",

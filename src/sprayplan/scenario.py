@@ -705,6 +705,11 @@ def plan_scenario(
     # each waypoint by itself first: an unreachable one is named, not a sample near it
     check_waypoints(scenario.robot, scenario.path, scenario.seed_q, scenario.settings.ik)
     return plan_with(
-        name, scenario.robot, scenario.path, scenario.limits, scenario.settings,
-        scenario.seed_q, progress,
+        name,
+        scenario.robot,
+        scenario.path,
+        scenario.limits,
+        scenario.settings,
+        scenario.seed_q,
+        progress,
     )

@@ -51,11 +51,11 @@ SMALL_JOB = {
 }
 
 
-
 def _default_sigint() -> None:
     """In the child, before it runs: SIGINT back to its default (pytest-xdist's workers ignore
     it, and an ignored SIGINT is inherited: Python then installs no KeyboardInterrupt)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
 
 def write_yaml(path: Path, data: dict) -> str:
     path.parent.mkdir(parents=True, exist_ok=True)

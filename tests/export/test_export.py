@@ -126,9 +126,7 @@ def test_summary_flags_a_violated_limit(stroke_plan):
     acc = np.array(check.joint_acceleration, dtype=float)
     acc[2] = 1.5
     bad = dataclasses.replace(stroke_plan, check=dataclasses.replace(check, joint_acceleration=acc))
-    row = next(
-        line for line in bad.table().splitlines() if line.startswith("joint acceleration")
-    )
+    row = next(line for line in bad.table().splitlines() if line.startswith("joint acceleration"))
     assert "1.5000" in row and "NO" in row and row.endswith(stroke_plan.trajectory.joint_names[2])
 
 

@@ -52,9 +52,7 @@ def test_to_try_puts_an_explicit_direction_first_and_names_every_other_once():
     got = [directions._name(r.direction) for r in explicit]
     assert got[0] == "vertical" and sorted(got) == sorted(names)
     # a panel's only candidate is horizontal (its edges are its principal axes)
-    assert [r.direction for r in to_try(_panel(), Raster(Direction.AUTO))] == [
-        Direction.HORIZONTAL
-    ]
+    assert [r.direction for r in to_try(_panel(), Raster(Direction.AUTO))] == [Direction.HORIZONTAL]
 
 
 def test_choose_takes_the_fastest_that_reaches_the_coverage():

@@ -372,8 +372,7 @@ class Comparison:
                     red = self.motor_reduction(r.name)[:TORQUE_JOINTS]
                     parts.append(f"{r.name} " + "/".join(f"{100 * x:+.1f}" for x in red))
             lines.append(
-                f"{REFERENCE}'s RMS motor-torque reduction {first} [%] against: "
-                + "; ".join(parts)
+                f"{REFERENCE}'s RMS motor-torque reduction {first} [%] against: " + "; ".join(parts)
             )
         lines += self.reference_notes()
         for r in self.results:
@@ -485,7 +484,10 @@ def run_compare(
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     robot, path, limits, settings = (
-        scenario.robot, scenario.path, scenario.limits, scenario.settings
+        scenario.robot,
+        scenario.path,
+        scenario.limits,
+        scenario.settings,
     )
     seed_q, name = scenario.seed_q, scenario.name
     if motor is None:

@@ -170,6 +170,7 @@ def _lost(task: Task, how: str) -> Record:
 
 # ------------------------------------------------------------------------------ the worker
 
+
 def _as_planned(source):
     """A job or scenario as the CLI plans it.
 
@@ -181,6 +182,7 @@ def _as_planned(source):
     from ..export.controllers.jobs import for_controller
 
     return for_controller(source)
+
 
 def run_task(task: Task) -> Record:
     """Plan or paint one input and write ``<name>.csv``: the function every worker runs.

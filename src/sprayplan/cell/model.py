@@ -300,9 +300,7 @@ class _RobotShapes:
     joints: tuple[int, ...]  # each shape's parent joint
 
 
-def _robot_shapes(
-    model: pin.Model, urdf: str, search: list, visual_margin: float
-) -> _RobotShapes:
+def _robot_shapes(model: pin.Model, urdf: str, search: list, visual_margin: float) -> _RobotShapes:
     """The URDF's collision shapes (its visual ones, grown, without), meshes as convex hulls."""
     notes: list[str] = []
     geom = _geometry(model, urdf, "collision", search)

@@ -161,13 +161,9 @@ def status() -> tuple[bool, str]:
     try:
         have = path.read_text()
     except OSError:
-        return False, (
-            f"not built (no {path}): run `python -m sprayplan.warmup`; NumPy until then"
-        )
+        return False, (f"not built (no {path}): run `python -m sprayplan.warmup`; NumPy until then")
     if have != want:
-        return False, (
-            "built for other sources or another numba: run `python -m sprayplan.warmup`"
-        )
+        return False, ("built for other sources or another numba: run `python -m sprayplan.warmup`")
     return True, f"built ({path.parent}): AUTO uses them where they pay"
 
 

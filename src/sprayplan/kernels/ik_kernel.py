@@ -575,9 +575,7 @@ class Kernel:
             int(chain.tcp_joints),
         )
 
-    def fk_jacobians(
-        self, Q: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def fk_jacobians(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """TCP positions, rotations, Jacobians and singular-value bounds at Q (m, n).
 
         Returns:
@@ -632,7 +630,16 @@ class Kernel:
             raise RuntimeError("NumPy's rounding of R @ R.T is not one the kernel repeats")
         return int(
             path_loop(
-                k0, k1, q_pred, _arg(P), _arg(mats), Q, iterations, *self.args,
-                float(corr_tol2), float(jump_tol2), self.mode,
+                k0,
+                k1,
+                q_pred,
+                _arg(P),
+                _arg(mats),
+                Q,
+                iterations,
+                *self.args,
+                float(corr_tol2),
+                float(jump_tol2),
+                self.mode,
             )  # fmt: skip
         )

@@ -74,6 +74,8 @@ def gauss_sum(values: np.ndarray) -> np.ndarray:
     for j in range(1, len(_GL_W)):
         acc = acc + values[..., j] * _GL_W[j]
     return acc
+
+
 _SUBDIVISIONS = 32  # arc-length table points per knot span
 _DUPLICATE_TOL = 1e-9  # m: waypoints closer than this are the same point
 _DEVIATION_POINTS = 128  # spline points per segment where the deviation is measured
@@ -271,9 +273,7 @@ class CartesianPath:
         return (stages or path_stages()).u_of_s(self, np.asarray(s, dtype=float))
 
     # ------------------------------------------------------------------ evaluation
-    def pose(
-        self, s: np.ndarray, stages: PathStages | None = None
-    ) -> tuple[np.ndarray, Rotation]:
+    def pose(self, s: np.ndarray, stages: PathStages | None = None) -> tuple[np.ndarray, Rotation]:
         """TCP positions (m, 3) [m] and orientations at arc lengths ``s`` (m,) [m]."""
         stages = stages or path_stages()
         u = self.u_of_s(np.atleast_1d(s), stages)

@@ -310,9 +310,7 @@ class Robot:
         return cls._from_model(model, "flange", tool, name=name, source="DH table")
 
     @classmethod
-    def builtin(
-        cls, name: str, tcp_frame: str | None = None, tool: pin.SE3 | None = None
-    ) -> Robot:
+    def builtin(cls, name: str, tcp_frame: str | None = None, tool: pin.SE3 | None = None) -> Robot:
         """A built-in robot by name; see :func:`sprayplan.kinematics.robots.builtin_names`.
 
         Args:

@@ -259,9 +259,7 @@ def to_try(part: Panel | MeshPart | Assembly, raster: Raster) -> list[Raster]:
     if raster.direction is Direction.AUTO:
         return candidate_rasters(whole, raster)
     name = _name(raster.direction)
-    return [raster] + [
-        r for r in candidate_rasters(whole, raster) if _name(r.direction) != name
-    ]
+    return [raster] + [r for r in candidate_rasters(whole, raster) if _name(r.direction) != name]
 
 
 def try_raster(

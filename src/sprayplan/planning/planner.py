@@ -159,9 +159,7 @@ def lookahead_profile(
     return np.sqrt(x)
 
 
-def space_filter(
-    v: np.ndarray, half_width: int, stages: NumpyStages | None = None
-) -> np.ndarray:
+def space_filter(v: np.ndarray, half_width: int, stages: NumpyStages | None = None) -> np.ndarray:
     """Stage 4: centred moving average of ``v^2`` over the samples; returns the speed (m,).
 
     ``stages`` as for :func:`speed_limits`.
@@ -328,8 +326,15 @@ def plan_joint_path(
     timings = {} if timings is None else timings
     with use_stages(settings.ik.backend, len(joint_path.s)) as stages:
         return _plan_joint_path(
-            robot, path, joint_path, limits, settings, timings, (entry_speed, exit_speed),
-            stages, speed_cap,
+            robot,
+            path,
+            joint_path,
+            limits,
+            settings,
+            timings,
+            (entry_speed, exit_speed),
+            stages,
+            speed_cap,
         )
 
 

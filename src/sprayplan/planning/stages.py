@@ -211,9 +211,7 @@ class NumpyStages(PathStages):
         """:func:`sprayplan.planning.planner.space_filter`: the speed (m,) [m/s]."""
         return np.sqrt(np.maximum(filters.centred_moving_average(v**2, half_width), 0.0))
 
-    def space_filter_capped(
-        self, v: np.ndarray, half_width: int, v_cap: np.ndarray
-    ) -> np.ndarray:
+    def space_filter_capped(self, v: np.ndarray, half_width: int, v_cap: np.ndarray) -> np.ndarray:
         """:meth:`space_filter`, then at most ``v_cap`` (m,) [m/s]."""
         return np.minimum(self.space_filter(v, half_width), v_cap)
 
@@ -477,9 +475,7 @@ class CompiledStages(CompiledPathStages, NumpyStages):
         self.kernel.space_filter(np.ascontiguousarray(v, dtype=float), int(half_width), out)
         return out
 
-    def space_filter_capped(
-        self, v: np.ndarray, half_width: int, v_cap: np.ndarray
-    ) -> np.ndarray:
+    def space_filter_capped(self, v: np.ndarray, half_width: int, v_cap: np.ndarray) -> np.ndarray:
         """:meth:`NumpyStages.space_filter_capped` compiled, in one call."""
         out = np.empty(len(v))
         self.kernel.space_filter_capped(v, half_width, v_cap, out)
@@ -503,9 +499,7 @@ class CompiledStages(CompiledPathStages, NumpyStages):
         m = timing.output_samples(float(t_k[-1]), dt)
         w = max(1, int(window))
         s_f, v_f = np.empty(m + w - 1), np.empty(m + w - 1)
-        self.kernel.time_law(
-            s, v, t_k, dt, w, v_start, v_end, v_start * dt, v_end * dt, s_f, v_f
-        )
+        self.kernel.time_law(s, v, t_k, dt, w, v_start, v_end, v_start * dt, v_end * dt, s_f, v_f)
         return s_f, v_f, m
 
 

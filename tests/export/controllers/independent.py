@@ -51,8 +51,13 @@ def read_urscript(text: str) -> Read:
     assert len(periods) == 1
     period = periods.pop()
     times = np.arange(len(q)) * period
-    return Read(name, times, np.array(q), [(k * period, s) for k, s in gun],
-                {"outputs": outputs, "period": period})
+    return Read(
+        name,
+        times,
+        np.array(q),
+        [(k * period, s) for k, s in gun],
+        {"outputs": outputs, "period": period},
+    )
 
 
 def read_rapid(text: str) -> Read:
@@ -93,8 +98,13 @@ def read_rapid(text: str) -> Read:
                         gun.append((t - lead, state))
             else:
                 assert t1 is None
-    return Read(m.group(1), np.array(times), np.array(q), gun,
-                {"signals": signals, "zones": zones, "targets": len(targets)})
+    return Read(
+        m.group(1),
+        np.array(times),
+        np.array(q),
+        gun,
+        {"signals": signals, "zones": zones, "targets": len(targets)},
+    )
 
 
 def read_krl(text: str) -> Read:
@@ -164,9 +174,21 @@ def read_fanuc(text: str) -> Read:
         if tb:
             gun.append((times[-1] - float(tb), state == "ON"))
             outputs.add(int(out))
-    return Read(m.group(1), np.array(times), np.array(q), gun,
-                {"line_count": count, "mn_lines": len(mn), "points": sorted(pos),
-                 "used": used, "outputs": outputs, "first": mn[0], "last": mn[-1]})
+    return Read(
+        m.group(1),
+        np.array(times),
+        np.array(q),
+        gun,
+        {
+            "line_count": count,
+            "mn_lines": len(mn),
+            "points": sorted(pos),
+            "used": used,
+            "outputs": outputs,
+            "first": mn[0],
+            "last": mn[-1],
+        },
+    )
 
 
 READERS = {".script": read_urscript, ".mod": read_rapid, ".src": read_krl, ".ls": read_fanuc}

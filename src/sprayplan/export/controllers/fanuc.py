@@ -177,6 +177,10 @@ def read(text: str) -> ParsedProgram:
             gun.append((times[-1] - tb[0], tb[2]))
             outputs.add(tb[1])
     return ParsedProgram(
-        str(name), np.array(times), np.array(q), tuple(gun), len(mlines),
+        str(name),
+        np.array(times),
+        np.array(q),
+        tuple(gun),
+        len(mlines),
         outputs.pop() if len(outputs) == 1 else None,
     )

@@ -60,7 +60,6 @@ COMMENT: /;[^\n]*/
 """
 
 
-
 def _axes(q: np.ndarray) -> str:
     return "{" + ", ".join(f"A{j + 1} {num(x, 4)}" for j, x in enumerate(q)) + "}"
 
@@ -150,6 +149,11 @@ def read(text: str) -> ParsedProgram:
     times = np.concatenate([[0.0], np.cumsum(parts) / total * T]) if parts else np.zeros(1)
     gun = tuple((float(times[k]) + delay / 1000.0, state) for k, delay, state in trig_of)
     return ParsedProgram(
-        str(name), times, np.array(q), gun, len(text.splitlines()),
-        outputs.pop() if len(outputs) == 1 else None, {"parts_sum": total},
+        str(name),
+        times,
+        np.array(q),
+        gun,
+        len(text.splitlines()),
+        outputs.pop() if len(outputs) == 1 else None,
+        {"parts_sum": total},
     )

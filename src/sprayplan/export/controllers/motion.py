@@ -95,9 +95,7 @@ class RebuiltMotion:
         return Trajectory.from_samples(t, s, v, pos, q, joint_names, self.period)
 
 
-def deviation(
-    model_q: np.ndarray, planned_tcp: np.ndarray, robot: Robot
-) -> tuple[float, int]:
+def deviation(model_q: np.ndarray, planned_tcp: np.ndarray, robot: Robot) -> tuple[float, int]:
     """Largest TCP distance [m] of a model from the planned path, and its sample index.
 
     Args:

@@ -119,8 +119,15 @@ class ControllerInput:
     ) -> ControllerInput:
         """The input for a planned :class:`~sprayplan.planning.trajectory.Trajectory`."""
         return cls(
-            trajectory.t, trajectory.q, trajectory.joint_names, trajectory.dt, robot, limits,
-            tuple(gun_events), tuple(keep), gun,
+            trajectory.t,
+            trajectory.q,
+            trajectory.joint_names,
+            trajectory.dt,
+            robot,
+            limits,
+            tuple(gun_events),
+            tuple(keep),
+            gun,
         )
 
     @property
@@ -156,14 +163,16 @@ class Units:
         """Units from the settings' signs and offsets [deg]."""
         off = np.array(offsets_deg, dtype=float)
         return cls(
-            _frozen(signs), _frozen(off if degrees else np.radians(off)), degrees,
+            _frozen(signs),
+            _frozen(off if degrees else np.radians(off)),
+            degrees,
             4 if degrees else 8,
         )
 
     @property
     def quantum(self) -> float:
         """The printed resolution in URDF units [rad]."""
-        q = 10.0 ** -self.decimals
+        q = 10.0**-self.decimals
         return math.radians(q) if self.degrees else q
 
     def to_controller(self, q: np.ndarray) -> np.ndarray:

@@ -174,5 +174,6 @@ def read(text: str) -> ParsedProgram:
     if len(outputs) == 1:
         sig = outputs.pop()
         output = int(sig[2:]) if sig.lower().startswith("do") and sig[2:].isdigit() else None
-    return ParsedProgram(str(name), np.array(times), np.array(q), tuple(gun),
-                         len(text.splitlines()), output)
+    return ParsedProgram(
+        str(name), np.array(times), np.array(q), tuple(gun), len(text.splitlines()), output
+    )

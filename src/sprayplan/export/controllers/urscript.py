@@ -45,7 +45,6 @@ COMMENT: /#[^\n]*/
 """
 
 
-
 def _vec(q: np.ndarray) -> str:
     return "[" + ", ".join(num(x, 8) for x in q) + "]"
 

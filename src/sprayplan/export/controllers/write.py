@@ -62,7 +62,8 @@ def is_controller_path(path: str | os.PathLike[str]) -> bool:
 
 
 def language_for(
-    path: str | os.PathLike[str] | None, override: str | None = None,
+    path: str | os.PathLike[str] | None,
+    override: str | None = None,
     settings: ControllerSettings | None = None,
 ) -> str:
     """The language to write: ``override``, else the file's extension, else ``settings.type``.
@@ -79,7 +80,8 @@ def language_for(
         if lang is None:
             valid = ", ".join([*FORMAT_NAMES, *LANGUAGE_MODULES])
             raise ScenarioError(
-                "controller.type", override,
+                "controller.type",
+                override,
                 f"unknown controller format {override!r}; valid: {valid}",
             )
         return lang
@@ -88,7 +90,8 @@ def language_for(
     if settings is not None and settings.type is not None:
         return settings.type
     raise ScenarioError(
-        "controller.type", None,
+        "controller.type",
+        None,
         "no controller language: give controller.type or an output ending in "
         + ", ".join(SUFFIXES),
     )
@@ -206,9 +209,7 @@ def build_program(
         # knots for a hair less than the tolerance: room for the printed joints' rounding
         aim = settings.tolerance * (1.0 - _TOLERANCE_ROOM)
         first = choose_knots(inp, tg, qq, aim, mand, tcp)
-        choice = refine_knots(
-            inp, tg, qq, first, period, aim, tcp, painting_at(inp, tg)
-        )
+        choice = refine_knots(inp, tg, qq, first, period, aim, tcp, painting_at(inp, tg))
         idx, rounds = choice.index, choice.rounds
         where = {int(g): i for i, g in enumerate(idx)}
         for te, state in inp.gun_events:
@@ -216,8 +217,15 @@ def build_program(
             gun.append(GunCommand(te, state, where[g], max(0.0, float(tg[g] - te))))
     q_ctrl = units.rounded(units.to_controller(qg[idx]))
     prog = ProgramData(
-        language, name, period, tg[idx], q_ctrl, tuple(gun), settings.gun_output,
-        settings.lookahead_time, settings.gain,
+        language,
+        name,
+        period,
+        tg[idx],
+        q_ctrl,
+        tuple(gun),
+        settings.gun_output,
+        settings.lookahead_time,
+        settings.gain,
     )
     return prog, units, rounds
 
@@ -276,7 +284,8 @@ def write_controller_program(
     name = program_name(s, lang, default_name or target.stem)
     if lang == "kuka" and target.stem.upper() != name:
         raise ScenarioError(
-            "controller.name", name,
+            "controller.name",
+            name,
             f"a KRL file must carry its program's name: write {name}.src, not {target.name}",
         )
     prog, units, rounds = build_program(inp, s, lang, name)
@@ -289,8 +298,15 @@ def write_controller_program(
             f"{limit}; raise controller.tolerance or split the job"
         )
     ver = verify_program(
-        parsed, inp, units, float(s.period), s.tolerance, streamed=module.STREAMED,
-        output=s.gun_output, name=name, extra_check=extra_check,
+        parsed,
+        inp,
+        units,
+        float(s.period),
+        s.tolerance,
+        streamed=module.STREAMED,
+        output=s.gun_output,
+        name=name,
+        extra_check=extra_check,
     )
     if ver.failures and not allow_violations:
         raise ver.failures[0]

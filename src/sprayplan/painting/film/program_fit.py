@@ -147,20 +147,23 @@ class ProgramFit:
         """A ``brush:`` block for a job file, with a comment saying where it came from."""
         p = self.pattern
         src = source or self.readings.source
-        return "\n".join(
-            [
-                f"# fitted by sprayplan calibrate --program from {src}: {len(self.readings)} "
-                f"readings, residual {100 * self.rms_share:.1f} % of their mean",
-                "brush:",
-                f"  fan_width:       {p.fan_width:<12.6g}# m, +- {self.fan_width.sigma:.2g}",
-                f"  fan_depth:       {float(p.fan_depth):<12.6g}# m, the default fan_width / 3",
-                f"  beta_width:      {p.beta_width:<12.6g}# +- {self.beta_width.sigma:.2g}",
-                f"  beta_depth:      {p.beta_depth:<12.6g}# the job's (not measured)",
-                f"  build_rate_um_s: {p.build_rate_um_s:<12.6g}# um/s, "
-                f"+- {self.build_rate_um_s.sigma:.2g}",
-                f"  standoff:        {p.standoff:<12.6g}# m, as painted",
-            ]
-        ) + "\n"
+        return (
+            "\n".join(
+                [
+                    f"# fitted by sprayplan calibrate --program from {src}: {len(self.readings)} "
+                    f"readings, residual {100 * self.rms_share:.1f} % of their mean",
+                    "brush:",
+                    f"  fan_width:       {p.fan_width:<12.6g}# m, +- {self.fan_width.sigma:.2g}",
+                    f"  fan_depth:       {float(p.fan_depth):<12.6g}# m, the default fan_width / 3",
+                    f"  beta_width:      {p.beta_width:<12.6g}# +- {self.beta_width.sigma:.2g}",
+                    f"  beta_depth:      {p.beta_depth:<12.6g}# the job's (not measured)",
+                    f"  build_rate_um_s: {p.build_rate_um_s:<12.6g}# um/s, "
+                    f"+- {self.build_rate_um_s.sigma:.2g}",
+                    f"  standoff:        {p.standoff:<12.6g}# m, as painted",
+                ]
+            )
+            + "\n"
+        )
 
 
 def _normals_at(part, points: np.ndarray, spacing: float = 0.005) -> tuple[np.ndarray, float]:

@@ -191,9 +191,7 @@ def speed_cap_from_film(job, program, grid, film: np.ndarray) -> Callable[[np.nd
     return cap
 
 
-def tune(
-    job, grid, interior, program, film, replanner: Replanner, rounds: int = ROUNDS
-) -> Tuned:
+def tune(job, grid, interior, program, film, replanner: Replanner, rounds: int = ROUNDS) -> Tuned:
     """Rounds of :func:`speed_cap_from_film`, each kept only if the share in band grew.
 
     Args:

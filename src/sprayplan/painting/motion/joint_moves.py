@@ -28,6 +28,8 @@ from ...planning.trajectory import LimitCheck, Trajectory
 __all__ = ["BlockedEnd"]
 
 _RETRIES = 5  # joint moves re-planned with 10 % lower limits at most this often
+
+
 @dataclass(frozen=True)
 class BlockedEnd:
     """A clearance point of the path that is itself too close to a body.

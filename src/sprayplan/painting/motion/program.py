@@ -69,6 +69,7 @@ __all__ = [
 AT_SPEED_LEVEL = 0.95
 """Gun-on length at or above this fraction of the set speed counts as "at speed"."""
 
+
 @dataclass(frozen=True)
 class GunEvent:
     """A trigger command.

@@ -573,8 +573,7 @@ def _piece_stroke(sec: _Sections, pts, fcs, cum, spans_d, out: float, height: fl
     if out == 0.0:  # (a centre line beyond the part's edge aims beside it by design)
         axes = rot.apply([0.0, 0.0, 1.0])
         paint = [
-            _where_axis_meets(sec.rays, points, axes, chord, k, k == ends[0], spacing)
-            for k in ends
+            _where_axis_meets(sec.rays, points, axes, chord, k, k == ends[0], spacing) for k in ends
         ]
         if not paint[0] < paint[1]:
             paint = edges

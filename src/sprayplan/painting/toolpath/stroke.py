@@ -20,6 +20,8 @@ from ..settings import Brush, Raster
 __all__ = ["Stroke", "stroke_offsets"]
 
 _COUNT_TOL = 1e-9  # slack in ceil() of the stroke count, against rounding
+
+
 def _frozen(a: object) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
