@@ -17,9 +17,9 @@ what the turn grew, the path still smooth where it joins the strokes); with
 ``SPRAYPLAN_SLOW=1`` the corner is painted horizontally and every limit checked from the
 CSV. The two sphere caps cannot be painted with horizontal strokes by painter6 (in the
 middle of their lowest row no configuration puts the gun on the normal with the fan
-vertical, either way round: a bounded least-squares search from 100 seeds gets no nearer
-than 0.6 mm on the R 0.8 m cap); they must be refused naming that stroke and the pose,
-not a turn.
+vertical, either way round: a bounded least-squares search from 60 seeds a fan sign gets
+no nearer than 0.93 mm / 0.09 deg on the R 0.8 m cap); they must be refused naming that
+stroke and the pose, not a turn.
 """
 
 from __future__ import annotations

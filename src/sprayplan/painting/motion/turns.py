@@ -104,12 +104,7 @@ class TurnPlan:
 
 def _plateau(x: np.ndarray) -> np.ndarray:
     """0 at 0 and 1 with two zero derivatives there, 1 on [_EDGE, 1 - _EDGE]."""
-
-    def ramp(t):
-        t = np.clip(t, 0.0, 1.0)
-        return 10 * t**3 - 15 * t**4 + 6 * t**5
-
-    return ramp(x / _EDGE) * ramp((1.0 - x) / _EDGE)
+    return _ramp(x / _EDGE) * _ramp((1.0 - x) / _EDGE)
 
 
 def _free_stretches(raster: RasterPath, gun: GunTiming) -> np.ndarray:
@@ -408,41 +403,32 @@ def plan_turns(
     return raster, TurnPlan(sigma, angle, lifted)  # the given one unless something moved
 
 
-def _lead(robot, raster, approach, gun, seed_q, settings, cm) -> tuple[RasterPath, object]:
+def _lead(
+    robot, raster, approach, gun, seed_q, settings, cm
+) -> tuple[RasterPath, np.ndarray | None]:
     """The raster with its run-in clear, and the configuration where stroke 1's gun goes off.
 
     The planner's IK from the seed along the approach and the first stroke. Where that
     brings the arm or the gun too near a body (an inside corner's first stroke runs in from
-    past the fold), the run-in is moved away from the part (:data:`LIFTS`, toward the
-    robot's base, then back along the gun axis), fully at the raster's start and not at all,
-    with two zero derivatives, where the gun comes on. Returns ``(raster, q or None)``:
-    ``None`` where the IK does not get there (the planner says where).
+    past the fold), the run-in is moved away from the part (:func:`_end_lifts`), fully at
+    the raster's start and not at all, with two zero derivatives, where the gun comes on.
+    Returns ``(raster, q or None)``: ``None`` where the IK does not get there (the planner
+    says where).
     """
-    n = len(raster.arc_length)
     on = float(raster.paint_spans[0, 0] - paint_past(gun, raster)[0, 0])
     k = np.flatnonzero(raster.arc_length < on)
-    w = _ramp((1.0 - raster.arc_length[k] / on) / _EDGE)[:, None]
-    start = raster.positions[0]
-    back = -raster.rotations[0].as_matrix()[:, 2]
-    home = np.array([-start[0], -start[1], 0.0])
-    ways = [back] if np.linalg.norm(home) < 1e-9 else [home / np.linalg.norm(home), back]
+    w = _ramp((1.0 - raster.arc_length[k] / on) / _EDGE)
     first = None
-    for lift in (0.0, *LIFTS):
-        for away in ways[:1] if lift == 0.0 else ways:
-            shift = np.zeros((n, 3))
-            shift[k] = lift * w * away
-            lifted = raster
-            if lift:
-                lifted = _changed(raster, _State(np.zeros(n), Rotation.identity(n), shift))
-            got = _lead_ik(robot, lifted, approach, gun, seed_q, settings, cm)
-            if got is None and not lift:
-                return raster, None  # out of reach, not in the way: nothing to lift for
-            if got is None:
-                continue
-            if first is None:
-                first = (lifted, got[0])
-            if got[1]:
-                return lifted, got[0]
+    for lifted in _end_lifts(raster, k, w, 0):
+        got = _lead_ik(robot, lifted, approach, gun, seed_q, settings, cm)
+        if got is None and lifted is raster:
+            return raster, None  # out of reach, not in the way: nothing to lift for
+        if got is None:
+            continue
+        if first is None:
+            first = (lifted, got[0])
+        if got[1]:
+            return lifted, got[0]
     return first if first is not None else (raster, None)
 
 
@@ -456,38 +442,45 @@ def _tail(robot, raster, approach, gun, where, settings, cm) -> RasterPath:
     """
     if cm is None:
         return raster
-    n = len(raster.arc_length)
     off = float(raster.paint_spans[-1, 1] + paint_past(gun, raster)[-1, 1])
     k = np.flatnonzero(raster.arc_length > off)
-    x = (raster.arc_length[k] - off) / (raster.length - off)
-    w = _ramp(x / _EDGE)[:, None]
-    end = raster.positions[-1]
-    back = -raster.rotations[-1].as_matrix()[:, 2]
-    home = np.array([-end[0], -end[1], 0.0])
-    ways = [back] if np.linalg.norm(home) < 1e-9 else [home / np.linalg.norm(home), back]
-    for lift in (0.0, *LIFTS):
-        for away in ways[:1] if lift == 0.0 else ways:
-            lifted = raster
-            if lift:
-                shift = np.zeros((n, 3))
-                shift[k] = lift * w * away
-                lifted = _changed(raster, _State(np.zeros(n), Rotation.identity(n), shift))
-            prog = program_path(lifted, approach)
-            u0 = float(prog.path.u_of_s(prog.spray_spans[:1, 0])[0]) - float(
-                lifted.paint_spans[0, 0]
-            )
-            path = prog.path
-            k0 = int(np.searchsorted(path.u_waypoints, where[0] + u0))
-            tail = CartesianPath(path.positions[k0:], path.rotations[k0:])
-            got = _solve(robot, tail, where[1], settings)
-            if got is None and not lift:
-                return raster  # out of reach, not in the way: the planner says where
-            if got is None:
-                continue
-            s_tail = got[0] + float(path.s_of_u(np.array([path.u_waypoints[k0]]))[0])
-            if bool(are_valid(cm, got[1], prog.gun_on(s_tail)).all()):
-                return lifted
+    w = _ramp((raster.arc_length[k] - off) / (raster.length - off) / _EDGE)
+    for lifted in _end_lifts(raster, k, w, -1):
+        prog = program_path(lifted, approach)
+        path = prog.path
+        u0 = float(path.u_of_s(prog.spray_spans[:1, 0])[0]) - float(lifted.paint_spans[0, 0])
+        k0 = int(np.searchsorted(path.u_waypoints, where[0] + u0))
+        got = _solve(robot, CartesianPath(path.positions[k0:], path.rotations[k0:]), where[1],
+                     settings)  # fmt: skip
+        if got is None and lifted is raster:
+            return raster  # out of reach, not in the way: the planner says where
+        if got is None:
+            continue
+        s_tail = got[0] + float(path.s_of_u(np.array([path.u_waypoints[k0]]))[0])
+        if bool(are_valid(cm, got[1], prog.gun_on(s_tail)).all()):
+            return lifted
     return raster
+
+
+def _end_lifts(raster: RasterPath, k: np.ndarray, w: np.ndarray, end: int):
+    """``raster`` itself, then with its points ``k`` moved away from the part by each lift.
+
+    ``w`` (len(k),) is the share of the lift at each point [-]; the directions are, for
+    each of :data:`LIFTS`, horizontally toward the robot's base from raster point ``end``,
+    then back along the gun axis there.
+    """
+    yield raster
+    n = len(raster.arc_length)
+    p = raster.positions[end]
+    back = -raster.rotations[end].as_matrix()[:, 2]
+    home = np.array([-p[0], -p[1], 0.0])
+    norm = float(np.linalg.norm(home))
+    ways = [back] if norm < 1e-9 else [home / norm, back]
+    for lift in LIFTS:
+        for away in ways:
+            shift = np.zeros((n, 3))
+            shift[k] = lift * w[:, None] * away
+            yield _changed(raster, _State(np.zeros(n), Rotation.identity(n), shift))
 
 
 def _lead_ik(robot, raster, approach, gun, seed_q, settings, cm):
@@ -523,6 +516,7 @@ def _changed(raster: RasterPath, state: _State) -> RasterPath:
 
 
 def _ramp(x: np.ndarray) -> np.ndarray:
+    """The quintic smoothstep of ``x`` clipped to [0, 1]: 0 to 1, C2, flat at both ends."""
     x = np.clip(x, 0.0, 1.0)
     return 10 * x**3 - 15 * x**4 + 6 * x**5
 
