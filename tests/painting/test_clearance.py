@@ -343,9 +343,12 @@ CLAMP = {"box": {"center": [1.74, 0.9, 1.609], "size": [0.04, 0.04, 0.04]}, "nam
 
 def test_a_fixture_in_a_u_turn_is_gone_round_by_moving_the_turn(tmp_path):
     path = _with_cell(tmp_path, "fixture", {"obstacles": [FIXTURE]})
-    code, csv = _paint(tmp_path, path)
+    js = tmp_path / "fixture.json"
+    code, csv = _paint(tmp_path, path, "--json", str(js))
     assert code == 0
     assert_clear(least_clearances(path, csv), 0.02)  # every pair, between samples too
+    moved = yaml.safe_load(js.read_text())["turns_replanned"]
+    assert [lift > 0 for lift in moved["lift_m"]] == [i == 1 for i in range(7)]  # 2 -> 3
     # the raster's own turn runs into it: the shipped panel's program, in the fixture's cell
     _, plain_csv = _paint(tmp_path, JOBS / "panel.yaml")
     plain = least_clearances(path, plain_csv, substeps=0)

@@ -167,14 +167,34 @@ def test_a_lifted_turn_keeps_the_strokes_and_moves_the_later_spans_along():
     assert np.abs(np.diff(second)).max() < 0.2 * second.max()
 
 
+def test_what_was_replanned_is_said_in_one_line_and_in_the_json():
+    kept = turns.TurnPlan(np.full(3, 0.2), np.zeros(3), np.zeros(3))
+    assert kept.moved() is None
+    plan = turns.TurnPlan(np.full(3, 0.2), np.array([0, 30.0, 0]), np.array([0, 0, 0.15]), 0.05)
+    line = plan.moved()
+    assert "1 of 3 turns turned (up to 30 deg)" in line
+    assert "1 of 3 turns moved off the part (up to 0.15 m)" in line
+    assert "run-in moved off the part 0.05 m" in line and "run-out" not in line
+    doc = plan.to_dict()
+    assert doc == {
+        "rotation_deg": [0.0, 30.0, 0.0],
+        "lift_m": [0.0, 0.0, 0.15],
+        "run_in_m": 0.05,
+        "run_out_m": 0.0,
+    }
+
+
 @pytest.mark.slow
 def test_the_inside_corner_plans_horizontally_within_every_limit(tmp_path, capsys):
     job_path = write_job(tmp_path, "l_inside")
-    out = tmp_path / "out.csv"
-    assert main(["paint", str(job_path), "--out", str(out), "--no-film", "--quiet"]) == 0
-    capsys.readouterr()
+    out, js = tmp_path / "out.csv", tmp_path / "out.json"
+    args = ["paint", str(job_path), "--out", str(out), "--json", str(js), "--no-film"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
     ratios = csv_limit_ratios(load_job(job_path), out)
     assert all(r <= 1.0 for r in ratios.values()), ratios
+    assert "turns re-planned for the arm:" in printed and "moved off the part" in printed
+    assert max(yaml.safe_load(js.read_text())["turns_replanned"]["lift_m"]) > 0
 
 
 @pytest.mark.slow

@@ -31,6 +31,7 @@ rate calibrated on the part the same way (nothing else of the spec's planning).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -496,11 +497,11 @@ class ProgramPlanner:
             check_home(job, cm)
         seed = job.seed_q if job.seed_q is not None else job.home_q
         # .motion.turns: the gun's orientation off the part chosen for the wrist, along the IK
-        raster, _ = plan_turns(
+        raster, turns = plan_turns(
             job.robot, raster, job.gun, job.approach, job.robot.home if seed is None else seed,
             job.settings.ik, cm,
         )  # fmt: skip
-        return plan_program(
+        program = plan_program(
             job.robot,
             raster,
             job.paint_limits,
@@ -514,6 +515,7 @@ class ProgramPlanner:
             speed_cap=speed_cap,
             surface_speed=SURFACE_SPEED if job.spec is not None and speed_cap is None else None,
         )
+        return dataclasses.replace(program, turns=turns)
 
 
 @dataclass(frozen=True, eq=False)

@@ -53,6 +53,7 @@ from ..toolpath.raster import RasterPath
 from .joint_moves import BlockedEnd, _Joined, _joint_moves
 from .program_path import ProgramPath, paint_past, program_path
 from .surface_speed import SpeedProfile, SurfaceSpeed, surface_speed_profile
+from .turn_plan import TurnPlan
 
 __all__ = [
     "AT_SPEED_LEVEL",
@@ -125,6 +126,7 @@ class ProgramSummary:
         planning_time: wall time of the planning [s].
         clearance: the collision check of the whole output, or ``None`` (none was made).
         rerouted: the joint moves re-routed around an obstacle.
+        turns: what was re-planned of the raster's turns (:mod:`.turns`), or ``None``.
     """
 
     strokes: int
@@ -140,6 +142,7 @@ class ProgramSummary:
     planning_time: float
     clearance: ClearanceReport | None = None
     rerouted: tuple[str, ...] = ()
+    turns: TurnPlan | None = None
 
     def table(self) -> str:
         """The figures as a plain-text table (units in the row labels)."""
@@ -185,6 +188,9 @@ class ProgramSummary:
             lines.append(" painting excepted down to the standoff)")
             if self.rerouted:
                 lines.append(f"re-routed around the cell: {', '.join(self.rerouted)}")
+        moved = None if self.turns is None else self.turns.moved()
+        if moved is not None:
+            lines.append(f"turns re-planned for the arm: {moved}")
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, object]:
@@ -211,6 +217,7 @@ class ProgramSummary:
             ],
             "planning_time_s": self.planning_time,
             **self._clearance_dict(),
+            "turns_replanned": None if self.turns is None else self.turns.to_dict(),
         }
 
     def _clearance_dict(self) -> dict[str, object]:
@@ -255,6 +262,8 @@ class Program:
             ``"retract"``).
         surface_speed: the footprint's speed along the gun-on spans the TCP speed was capped
             by (:mod:`.surface_speed`), or ``None``.
+        turns: what :func:`.turns.plan_turns` did to the raster's turns, or ``None`` (a
+            program planned without it).
     """
 
     trajectory: Trajectory
@@ -274,6 +283,7 @@ class Program:
     rerouted: tuple[str, ...] = ()
     surface_speed: SpeedProfile | None = None
     blocked_ends: tuple[BlockedEnd, ...] = ()
+    turns: TurnPlan | None = None
 
     def check_clearance(self) -> None:
         """Raise :class:`AcceptanceError` (exit 3) when the program hits or grazes something.
@@ -348,6 +358,7 @@ class Program:
             planning_time=float(sum(self.timings.values())),
             clearance=self.clearance,
             rerouted=self.rerouted,
+            turns=self.turns,
         )
 
     def set_speed(self) -> np.ndarray:

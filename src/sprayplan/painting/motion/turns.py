@@ -58,6 +58,7 @@ from ...kinematics.robot import Robot
 from ..settings import Approach, GunTiming
 from ..toolpath.raster import RasterPath
 from .program import paint_past, program_path
+from .turn_plan import TurnPlan
 
 __all__ = ["CANDIDATES", "LIFTS", "SIGMA_TURN", "TurnPlan", "plan_turns"]
 
@@ -82,24 +83,6 @@ LIFTS = (0.05, 0.10, 0.15, 0.20)
 _Z = np.array([0.0, 0.0, 1.0])  # the gun axis in the gun's frame
 _STEP = 0.005  # m between IK samples (the planner's is the paint speed x sample time)
 _EDGE = 0.3  # share of a free stretch at each end over which the rotation ramps in
-
-
-@dataclass(frozen=True)
-class TurnPlan:
-    """What :func:`plan_turns` did to each turn.
-
-    Attributes:
-        sigma: (n_strokes - 1,) smallest singular value along each turn as kept [-] (``nan``
-            where the IK did not get there).
-        rotation_deg: (n_strokes - 1,) the angle of the candidate kept [deg] (0: the
-            raster's own turn).
-        lift_m: (n_strokes - 1,) how far the middle of each turn was moved back from the
-            part [m] (0: where the raster laid it).
-    """
-
-    sigma: np.ndarray
-    rotation_deg: np.ndarray
-    lift_m: np.ndarray
 
 
 def _plateau(x: np.ndarray) -> np.ndarray:
@@ -376,7 +359,7 @@ def plan_turns(
     if n_turns < 1 or not np.all(free[:, 1] > free[:, 0]):
         return raster, TurnPlan(sigma, angle, lifted)
     given = raster
-    raster, q = _lead(robot, raster, approach, gun, seed_q, settings, collision)
+    raster, q, run_in = _lead(robot, raster, approach, gun, seed_q, settings, collision)
     if q is None:
         return given, TurnPlan(sigma, angle, lifted)  # the planner says where
     free = _free_stretches(raster, gun)
@@ -399,77 +382,78 @@ def plan_turns(
     if changed:
         raster = _changed(raster, state)
     start = float(raster.arc_length[_window(raster, _free_stretches(raster, gun), n_turns - 1).k0])
-    raster = _tail(robot, raster, approach, gun, (start, q_last), settings, collision)
-    return raster, TurnPlan(sigma, angle, lifted)  # the given one unless something moved
+    raster, run_out = _tail(robot, raster, approach, gun, (start, q_last), settings, collision)
+    plan = TurnPlan(sigma, angle, lifted, run_in, run_out)
+    return raster, plan  # the given raster unless something moved
 
 
 def _lead(
     robot, raster, approach, gun, seed_q, settings, cm
-) -> tuple[RasterPath, np.ndarray | None]:
+) -> tuple[RasterPath, np.ndarray | None, float]:
     """The raster with its run-in clear, and the configuration where stroke 1's gun goes off.
 
     The planner's IK from the seed along the approach and the first stroke. Where that
     brings the arm or the gun too near a body (an inside corner's first stroke runs in from
     past the fold), the run-in is moved away from the part (:func:`_end_lifts`), fully at
     the raster's start and not at all, with two zero derivatives, where the gun comes on.
-    Returns ``(raster, q or None)``: ``None`` where the IK does not get there (the planner
-    says where).
+    Returns ``(raster, q or None, lift [m])``: ``None`` where the IK does not get there
+    (the planner says where).
     """
     on = float(raster.paint_spans[0, 0] - paint_past(gun, raster)[0, 0])
     k = np.flatnonzero(raster.arc_length < on)
     w = _ramp((1.0 - raster.arc_length[k] / on) / _EDGE)
     first = None
-    for lifted in _end_lifts(raster, k, w, 0):
+    for lift, lifted in _end_lifts(raster, k, w, 0):
         got = _lead_ik(robot, lifted, approach, gun, seed_q, settings, cm)
-        if got is None and lifted is raster:
-            return raster, None  # out of reach, not in the way: nothing to lift for
+        if got is None and not lift:
+            return raster, None, 0.0  # out of reach, not in the way: nothing to lift for
         if got is None:
             continue
         if first is None:
-            first = (lifted, got[0])
+            first = (lifted, got[0], lift)
         if got[1]:
-            return lifted, got[0]
-    return first if first is not None else (raster, None)
+            return lifted, got[0], lift
+    return first if first is not None else (raster, None, 0.0)
 
 
-def _tail(robot, raster, approach, gun, where, settings, cm) -> RasterPath:
+def _tail(robot, raster, approach, gun, where, settings, cm) -> tuple[RasterPath, float]:
     """The raster with its run-out clear: :func:`_lead`'s mirror image.
 
     ``where`` is ``(s, q)``: a raster arc length before the last stroke where the IK is at
     configuration ``q`` (the last turn's start), from which the IK follows the program to
-    its end. The raster itself when that is clear, or when no lift clears it (the
-    planner's check then says where it collides).
+    its end. Returns ``(raster, lift [m])``: the raster itself when that is clear, or when
+    no lift clears it (the planner's check then says where it collides).
     """
     if cm is None:
-        return raster
+        return raster, 0.0
     off = float(raster.paint_spans[-1, 1] + paint_past(gun, raster)[-1, 1])
     k = np.flatnonzero(raster.arc_length > off)
     w = _ramp((raster.arc_length[k] - off) / (raster.length - off) / _EDGE)
-    for lifted in _end_lifts(raster, k, w, -1):
+    for lift, lifted in _end_lifts(raster, k, w, -1):
         prog = program_path(lifted, approach)
         path = prog.path
         u0 = float(path.u_of_s(prog.spray_spans[:1, 0])[0]) - float(lifted.paint_spans[0, 0])
         k0 = int(np.searchsorted(path.u_waypoints, where[0] + u0))
         got = _solve(robot, CartesianPath(path.positions[k0:], path.rotations[k0:]), where[1],
                      settings)  # fmt: skip
-        if got is None and lifted is raster:
-            return raster  # out of reach, not in the way: the planner says where
+        if got is None and not lift:
+            return raster, 0.0  # out of reach, not in the way: the planner says where
         if got is None:
             continue
         s_tail = got[0] + float(path.s_of_u(np.array([path.u_waypoints[k0]]))[0])
         if bool(are_valid(cm, got[1], prog.gun_on(s_tail)).all()):
-            return lifted
-    return raster
+            return lifted, lift
+    return raster, 0.0
 
 
 def _end_lifts(raster: RasterPath, k: np.ndarray, w: np.ndarray, end: int):
-    """``raster`` itself, then with its points ``k`` moved away from the part by each lift.
+    """``(0, raster)``, then ``(lift, raster with its points k moved off the part by it)``.
 
     ``w`` (len(k),) is the share of the lift at each point [-]; the directions are, for
     each of :data:`LIFTS`, horizontally toward the robot's base from raster point ``end``,
     then back along the gun axis there.
     """
-    yield raster
+    yield 0.0, raster
     n = len(raster.arc_length)
     p = raster.positions[end]
     back = -raster.rotations[end].as_matrix()[:, 2]
@@ -480,7 +464,7 @@ def _end_lifts(raster: RasterPath, k: np.ndarray, w: np.ndarray, end: int):
         for away in ways:
             shift = np.zeros((n, 3))
             shift[k] = lift * w[:, None] * away
-            yield _changed(raster, _State(np.zeros(n), Rotation.identity(n), shift))
+            yield lift, _changed(raster, _State(np.zeros(n), Rotation.identity(n), shift))
 
 
 def _lead_ik(robot, raster, approach, gun, seed_q, settings, cm):
