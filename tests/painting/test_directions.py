@@ -85,25 +85,20 @@ def test_try_raster_keeps_a_failure_as_the_candidates_outcome():
 
 def test_paint_runs_the_loop_and_stops_after_an_explicit_direction_that_plans(monkeypatch):
     """The loop is in paint(): one candidate tried for an explicit direction that plans,
-    every candidate for auto (a mesh), each with the job laid out for its direction, and the
-    chosen one's job is the result's."""
+    every candidate for auto (a mesh)."""
     from sprayplan.painting import paint as paint_module
     from sprayplan.painting.part.kinds import MeshPart
 
     calls = []
 
     def fake_try(part, brush, raster, planner, job):
-        assert job.laid_for is raster and brush is job.brush  # the candidate's own job
         calls.append(directions._name(raster.direction))
         return _candidate(calls[-1], 10.0 + len(calls))
-
-    def for_raster(raster):
-        return SimpleNamespace(raster=raster, laid_for=raster, brush=BRUSH, coverage=0.98)
 
     monkeypatch.setattr(directions, "try_raster", fake_try)
     job = SimpleNamespace(
         part=MeshPart(gen_parts.PARTS["saddle"]()), surfaces=None, brush=BRUSH, coverage=0.98,
-        raster=Raster("vertical"), for_raster=for_raster,
+        raster=Raster("vertical"),
     )  # fmt: skip
     result = paint_module.paint(job, with_film=False)
     assert calls == ["vertical"] and result.tool_path.chosen.name == "vertical"
@@ -112,56 +107,4 @@ def test_paint_runs_the_loop_and_stops_after_an_explicit_direction_that_plans(mo
     result = paint_module.paint(job, with_film=False)
     assert calls[:2] == ["horizontal", "vertical"] and len(calls) >= 2
     assert result.tool_path.chosen.name == "horizontal"  # the fastest
-    assert result.job.laid_for.direction is Direction.HORIZONTAL  # the chosen's job
     assert np.isfinite(result.program.summary().cycle_time)
-
-
-def _plate_job(tmp_path, brush: dict, spec: dict | None):
-    """A flat 1.2 m x 0.6 m mesh plate facing the robot, and its job (auto direction)."""
-    import trimesh
-    import yaml
-
-    from sprayplan.painting.job import load_job
-
-    y, z = np.meshgrid(np.linspace(-0.6, 0.6, 49), np.linspace(1.0, 1.6, 25), indexing="ij")
-    verts = np.column_stack([np.full(y.size, 2.0), y.ravel(), z.ravel()])
-    idx = np.arange(y.size).reshape(y.shape)
-    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
-    faces = np.concatenate([np.column_stack([a.ravel(), c.ravel(), b.ravel()]),
-                            np.column_stack([a.ravel(), d.ravel(), c.ravel()])])  # fmt: skip
-    trimesh.Trimesh(verts, faces).export(tmp_path / "plate.stl")
-    job = {
-        "robot": "painter6",
-        "seed_q_deg": [0, 30, 0, -40, 60, -40],
-        "home_q_deg": [0, 0, 10, -40, 60, -40],
-        "part": {"mesh": "plate.stl"},
-        "brush": {"fan_width": 0.25, "standoff": 0.2, **brush},
-        "limits": {"speed": 0.8, "joint_acceleration_deg": 540},
-    }
-    if spec is not None:
-        job["spec"] = spec
-    (tmp_path / "plate.yaml").write_text(yaml.safe_dump(job))
-    return load_job(tmp_path / "plate.yaml")
-
-
-def test_each_direction_gets_the_pitch_of_its_own_extent(tmp_path):
-    job = _plate_job(tmp_path, {}, {"thickness_um": 30, "tolerance": 0.10, "coverage": 0.95})
-    laid = {
-        d: job.for_raster(Raster(d, overspray=job.raster.overspray))
-        for d in (Direction.HORIZONTAL, Direction.VERTICAL)
-    }
-    # the plate's extent across horizontal strokes is its height, across vertical ones its
-    # width: the outer strokes' centres lie edge_offset beyond the edges
-    for d, extent in ((Direction.HORIZONTAL, 0.6), (Direction.VERTICAL, 1.2)):
-        lay = laid[d].layout
-        assert (lay.n_strokes - 1) * lay.pitch_m == pytest.approx(extent + 2 * lay.edge_offset)
-        assert laid[d].raster.edge_offset == lay.edge_offset
-        assert laid[d].brush.overlap == pytest.approx(1.0 - lay.pitch_m / 0.25, abs=1e-12)
-    assert laid[Direction.VERTICAL].layout.n_strokes > laid[Direction.HORIZONTAL].layout.n_strokes
-    # the job as read is laid out for auto's first candidate, horizontal
-    assert job.layout == laid[Direction.HORIZONTAL].layout
-    # a job that fixes its overlap keeps its brush whatever the direction
-    fixed = _plate_job(tmp_path, {"overlap": 0.55}, None)
-    turned = fixed.for_raster(Raster(Direction.VERTICAL))
-    assert turned.brush == fixed.brush and turned.layout is None
-    assert turned.raster.direction is Direction.VERTICAL

@@ -186,12 +186,7 @@ def test_on_the_hood_the_footprint_runs_evenly_while_the_tcp_does_not(tmp_path):
     foot = np.linalg.norm(hit[n:] - hit[:n], axis=1)[ok] / dt
     tcp = np.linalg.norm(tip[n:] - tip[:n], axis=1)[ok] / dt
     assert np.ptp(tcp) / tcp.max() > 0.05  # the TCP's speed changes ...
-    # ... the footprint's not: 99 % of the pairs within 1 % of each other, and none 2 % off.
-    # (The middle stroke of the nine runs along the mesh's ridge at y = 0, where a ray can
-    # cross from one facet to its neighbour between two samples: one pair 1.3 % off.)
-    lo, hi = np.quantile(foot, [0.005, 0.995])
-    assert (hi - lo) / hi < 0.01, (hi - lo) / hi
-    assert np.abs(foot / np.median(foot) - 1.0).max() < 0.02
+    assert np.ptp(foot) / foot.max() < 0.01, np.ptp(foot) / foot.max()  # ... the footprint's not
     # ... and runs at the paint speed times the reference ratio (the printed "held at")
     paint_speed = loaded.limits.speed
     assert np.median(foot) / paint_speed == pytest.approx(profile.reference, rel=0.005)

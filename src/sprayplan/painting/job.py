@@ -193,37 +193,6 @@ class Job:
             return self.limits
         return dataclasses.replace(self.limits, speed=self.paint_speed)
 
-    def for_raster(self, raster: Raster) -> Job:
-        """The job as planned with ``raster``, one of the directions ``auto`` tries.
-
-        Where the planner chooses the pitch (:attr:`layout`; no ``brush.overlap``), it is
-        chosen again over the part's extent across that direction's strokes, and with it
-        the outer strokes, the build rate for the target and the speed for a given flow:
-        a part painted with vertical strokes gets the pitch of its width, not of its
-        height. A job that fixes its overlap, or paints several surfaces, keeps its own and
-        gets ``raster`` as it is.
-        """
-        if self.layout is None or self.surfaces is not None:
-            return dataclasses.replace(self, raster=raster)
-        fields = {
-            name: getattr(self.spray, name)
-            for name in ("fan_width", "standoff", "fan_depth", "beta_width", "beta_depth")
-        }
-        rate = self.spray.build_rate_um_s if self.flow_given else None
-        target = None if self.flow_given else self.film_target_um
-        fixed = self.raster.edge_offset if self.layout.edge_offset is None else None
-        laid = _laid_out(
-            fields, self.part, raster, self.spec, target, rate, self.limits.speed, fixed
-        )
-        return dataclasses.replace(
-            self,
-            brush=laid.brush,
-            spray=laid.spray,
-            raster=laid.raster,
-            layout=laid.layout,
-            paint_speed=laid.speed,
-        )
-
     def raster_path(self) -> RasterPath:
         """The joined strokes over the part (``auto``: the horizontal raster's)."""
         part = self.part if self.surfaces is None else self.surfaces
@@ -379,83 +348,32 @@ def _read_brush(
                 f"differs from spec.thickness_um ({spec.thickness_um:g} um); give one of them",
             )
         target = None if has_rate else spec.thickness_um
-    rate = None if target is not None else _number(rd, b, keys, "build_rate_um_s", "um/s")
-    if b.get("overlap") is None:  # the planner chooses the pitch for the raster's direction
-        laid = _laid_out(fields, part, raster, spec, target, rate, limits.speed, raster.edge_offset)
-        return laid.brush, laid.spray, laid.raster, laid.layout, laid.speed, has_rate, target_alone
-    overlap = rd.number(b["overlap"], [*keys, "overlap"], "-", positive=False)
-    advice = None
-    if 0.0 <= overlap < 1.0:  # (out of range: Brush says so)
-        advice = overlap_advice(shape, overlap, spec.tolerance if spec else 0.10)
-    if advice is not None:
-        line = rd.line([*keys, "overlap"])
-        warnings.warn(advice + (f" (line {line})" if line else ""), UserWarning, stacklevel=4)
+    layout = None
+    if b.get("overlap") is not None:
+        overlap = rd.number(b["overlap"], [*keys, "overlap"], "-", positive=False)
+        advice = None
+        if 0.0 <= overlap < 1.0:  # (out of range: Brush says so)
+            advice = overlap_advice(shape, overlap, spec.tolerance if spec else 0.10)
+        if advice is not None:
+            line = rd.line([*keys, "overlap"])
+            warnings.warn(advice + (f" (line {line})" if line else ""), UserWarning, stacklevel=4)
+    else:  # the planner chooses the pitch (and, for a spec, the outer strokes)
+        extent = across_extent(part, raster)
+        layout = plan_layout(shape, extent, spec, fixed_edge=raster.edge_offset is not None)
+        overlap = layout.overlap
+        if layout.edge_offset is not None:
+            raster = dataclasses.replace(raster, edge_offset=layout.edge_offset)
     brush = Brush(fan, standoff, overlap)
-    spray, speed = _spray_and_speed(fields, brush, spec, target, rate, limits.speed)
-    return brush, spray, raster, None, speed, has_rate, target_alone
-
-
-@dataclass(frozen=True)
-class _LaidOut:
-    """The planner's choice of pitch for one raster direction, and what follows from it."""
-
-    layout: StrokeLayout
-    brush: Brush
-    spray: SprayPattern
-    raster: Raster
-    speed: float
-
-
-def _laid_out(
-    fields: dict[str, Any],
-    part: Panel | MeshPart,
-    raster: Raster,
-    spec: Spec | None,
-    target: float | None,
-    rate: float | None,
-    speed_limit: float,
-    fixed_edge: float | None,
-) -> _LaidOut:
-    """The pitch (and, for a spec, the outer strokes) for ``raster``'s direction.
-
-    Chosen over the part's extent across that direction's strokes (:func:`plan_layout`);
-    ``fields`` are the spray's shape (:class:`SprayPattern` without the build rate),
-    ``fixed_edge`` the job's own ``raster.edge_offset`` [m] (``None``: the planner places
-    the outer strokes). The brush, the build rate for ``target`` [µm] (or the gun's
-    ``rate`` [µm/s]) and the speed [m/s] follow from the pitch.
-    """
-    shape = SprayPattern(**fields)
-    extent = across_extent(part, raster)
-    layout = plan_layout(shape, extent, spec, fixed_edge=fixed_edge is not None)
-    if layout.edge_offset is not None:
-        raster = dataclasses.replace(raster, edge_offset=layout.edge_offset)
-    brush = Brush(shape.fan_width, shape.standoff, layout.overlap)
-    spray, speed = _spray_and_speed(fields, brush, spec, target, rate, speed_limit)
-    return _LaidOut(layout, brush, spray, raster, speed)
-
-
-def _spray_and_speed(
-    fields: dict[str, Any],
-    brush: Brush,
-    spec: Spec | None,
-    target: float | None,
-    rate: float | None,
-    speed_limit: float,
-) -> tuple[SprayPattern, float]:
-    """The spray (its build rate for ``target`` at the pitch, else ``rate``) and the speed.
-
-    With a spec and the gun's flow given, the speed [m/s] lays the spec's thickness (at
-    most ``speed_limit``); otherwise it is ``speed_limit``.
-    """
+    speed = limits.speed
     if target is not None:
-        return SprayPattern.for_target_thickness(target, speed_limit, brush.pitch, **fields), (
-            speed_limit
-        )
-    spray = SprayPattern(**fields, **({} if rate is None else {"build_rate_um_s": rate}))
-    if spec is None:
-        return spray, speed_limit
-    # the flow is given: the speed lays the thickness
-    return spray, min(speed_for_thickness(spray, brush.pitch, spec.thickness_um), speed_limit)
+        spray = SprayPattern.for_target_thickness(target, limits.speed, brush.pitch, **fields)
+    else:
+        rate = _number(rd, b, keys, "build_rate_um_s", "um/s")
+        spray = SprayPattern(**fields, **({} if rate is None else {"build_rate_um_s": rate}))
+        if spec is not None:  # the flow is given: the speed lays the thickness
+            speed = speed_for_thickness(spray, brush.pitch, spec.thickness_um)
+            speed = min(speed, limits.speed)
+    return brush, spray, raster, layout, speed, has_rate, target_alone
 
 
 def _read_raster(rd: Reader, value: object, at: list | None = None) -> Raster:

@@ -447,15 +447,12 @@ def paint(job: Job, progress: Progress | None = None, *, with_film: bool = True)
     planner = ProgramPlanner(progress)
     part = job.part if job.surfaces is None else job.surfaces
     auto = job.raster.direction is Direction.AUTO
-    tried, laid_for = [], []
+    tried = []
     for raster in directions.to_try(part, job.raster):
-        laid_for.append(job.for_raster(raster))  # the pitch for this direction's extent
-        tried.append(directions.try_raster(part, laid_for[-1].brush, laid_for[-1].raster,
-                                           planner, laid_for[-1]))  # fmt: skip
+        tried.append(directions.try_raster(part, job.brush, raster, planner, job))
         if not auto and tried[-1].program is not None:
             break  # an explicit direction that plans: the others are not needed
     tool_path = directions.choose(tried, auto, job.coverage)
-    job = next(j for c, j in zip(tried, laid_for, strict=True) if c is tool_path.chosen)
     program = tool_path.program
     if not with_film:
         return PaintResult(job, program, tool_path=tool_path)
