@@ -251,19 +251,32 @@ def _window_points(w: _Window) -> np.ndarray:
     return np.r_[np.arange(w.k0, w.k1, 2), w.k1]
 
 
-def _try(robot, raster, w, shape, state, q, settings, cm) -> _Tried | None:
-    """Follow the IK over the window with ``shape``; ``None`` where it fails."""
+@dataclass(frozen=True)
+class _Miss:
+    """A candidate whose IK does not get through its window.
+
+    Attributes:
+        on_stroke: it stops where the next stroke paints, beyond the turn (no tilt or lift
+            of the turn changes that; only the stroke's own fan sign can).
+    """
+
+    on_stroke: bool
+
+
+def _try(robot, raster, w, shape, state, q, settings, cm) -> _Tried | _Miss:
+    """Follow the IK over the window with ``shape``."""
     path, new = _apply(raster, w, shape, state)
-    got = _solve(robot, path, q, settings)
-    if got is None:
-        return None
-    s, Q, sig = got
     chords = np.linalg.norm(np.diff(path.positions, axis=0), axis=1)
     w_arc = np.concatenate([[0.0], np.cumsum(chords)])
     k = _window_points(w)
     first_off = int(np.searchsorted(k, w.off[0])) if len(w.off) else 1
     back_on = int(np.searchsorted(k, w.after[0])) if len(w.after) else len(k) - 1
     s_off, s_on = w_arc[max(first_off - 1, 0)], w_arc[min(back_on, len(k) - 1)]
+    try:
+        jp = solve_path(robot, path, path.sample(min(_STEP, path.length / 4)), q, settings)
+    except IKError as exc:
+        return _Miss(exc.arc_length > s_on)
+    s, Q, sig = jp.s, jp.q, jp.min_sigma
     turn = s <= s_on  # a collision on the next stroke's painted poses is not the turn's
     clear = cm is None or bool(are_valid(cm, Q[turn], s[turn] <= s_off).all())
     return _Tried(shape, new, float(sig[turn].min()), clear, Q[-1])
@@ -279,23 +292,29 @@ def _shapes() -> list[_Shape]:
     return out
 
 
-def _best(robot, raster, w, state, q, settings, cm, base: _Tried | None) -> _Tried | None:
+def _best(robot, raster, w, state, q, settings, cm, base: _Tried | _Miss) -> _Tried | None:
     """The first candidate clear of the singularity and of every body, else the best.
 
     A raster's turn that keeps the wrist clear but collides is lifted first; then the
     orientations (:func:`_shapes`), and the first few of those that keep the wrist clear
-    but collide are lifted too (:data:`LIFTS`).
+    but collide are lifted too (:data:`LIFTS`). Where the IK with a fan sign stops on the
+    next stroke itself, that sign's tilts are not tried: they change only the turn.
     """
-    best = base
-    if base is not None and not base.clear and base.sigma >= SIGMA_TURN:
-        got = _lifted(robot, raster, w, [base.shape], state, q, settings, cm, best)
+    best = base if isinstance(base, _Tried) else None
+    stuck = {0.0} if isinstance(base, _Miss) and base.on_stroke else set()
+    if best is not None and not best.clear and best.sigma >= SIGMA_TURN:
+        got = _lifted(robot, raster, w, [best.shape], state, q, settings, cm, best)
         if got is not None and got.good:
             return got
         best = got if got is not None and got.better_than(best) else best
     colliding: list[_Shape] = []
     for shape in _shapes():
+        if shape.tilt is not None and shape.roll in stuck:
+            continue
         got = _try(robot, raster, w, shape, state, q, settings, cm)
-        if got is None:
+        if isinstance(got, _Miss):
+            if got.on_stroke and shape.tilt is None:
+                stuck.add(shape.roll)
             continue
         if got.good:
             return got
@@ -313,7 +332,7 @@ def _lifted(robot, raster, w, shapes, state, q, settings, cm, best) -> _Tried | 
             for shape in shapes:
                 lifted = dataclasses.replace(shape, lift=lift, to_robot=to_robot)
                 got = _try(robot, raster, w, lifted, state, q, settings, cm)
-                if got is None:
+                if isinstance(got, _Miss):
                     continue
                 if got.good:
                     return got
@@ -370,7 +389,7 @@ def plan_turns(
         w = _window(raster, free, i)
         q_last = q  # where the gun goes off before the last turn: the run-out's IK starts there
         base = _try(robot, raster, w, _Shape(), state, q, settings, collision)
-        got = base if base is not None and base.good else None
+        got = base if isinstance(base, _Tried) and base.good else None
         if got is None:
             got = _best(robot, raster, w, state, q, settings, collision, base)
         if got is None:
