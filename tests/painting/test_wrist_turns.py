@@ -205,5 +205,5 @@ def test_a_part_out_of_reach_is_refused_naming_the_stroke(tmp_path, name, capsys
     assert main(["paint", str(job_path), "--out", str(out), "--no-film", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "on stroke" in err and "in the turn" not in err, err
-    assert "no configuration puts the gun on the part's normal there" in err, err
+    assert "no configuration found puts the gun on the part's normal there" in err, err
     assert not out.exists()

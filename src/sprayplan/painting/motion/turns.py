@@ -555,7 +555,7 @@ def _unreachable(robot, raster, gun, i, window, q, settings) -> IKError:
         place = f"on stroke {i + 2} at ({x:.3f}, {y:.3f}, {z:.3f}) m"
         if not any(_reaches(robot, f[1], s, q, settings) for f in failures):
             place += (
-                " (no configuration puts the gun on the part's normal there with the fan "
+                " (no configuration found puts the gun on the part's normal there with the fan "
                 "across the strokes, either way round)"
             )
         return exc.at(f"IK failed {place}")
