@@ -184,8 +184,10 @@ class ProgramSummary:
                 where = f": {k.body_a} to {k.body_b} at t = {k.time:.3f} s"
             state = "collision free" if c.collision_free else "COLLISION"
             lines.append(f"clearance: {state}; least {c.min_clearance_m * 1000:.1f} mm{where}")
-            lines.append("(every output sample and the motion between them; gun to part while")
-            lines.append(" painting excepted down to the standoff)")
+            lines.append("(every output sample and the motion between them; while it paints, the")
+            lines.append(
+                " gun keeps cell.painting_clearance from the part (default 0: no contact))"
+            )
             if self.rerouted:
                 lines.append(f"re-routed around the cell: {', '.join(self.rerouted)}")
         moved = None if self.turns is None else self.turns.moved()
