@@ -56,7 +56,7 @@ from ...kinematics.ik_solver import solve_pose
 from ...kinematics.path import CartesianPath
 from ...kinematics.robot import Robot
 from ..settings import Approach, GunTiming
-from ..toolpath.raster import RasterPath
+from ..toolpath.raster import RasterPath, smoothstep
 from .program import paint_past, program_path
 from .turn_plan import TurnPlan
 
@@ -87,7 +87,7 @@ _EDGE = 0.3  # share of a free stretch at each end over which the rotation ramps
 
 def _plateau(x: np.ndarray) -> np.ndarray:
     """0 at 0 and 1 with two zero derivatives there, 1 on [_EDGE, 1 - _EDGE]."""
-    return _ramp(x / _EDGE) * _ramp((1.0 - x) / _EDGE)
+    return smoothstep(x / _EDGE) * smoothstep((1.0 - x) / _EDGE)
 
 
 def _free_stretches(raster: RasterPath, gun: GunTiming) -> np.ndarray:
@@ -97,11 +97,15 @@ def _free_stretches(raster: RasterPath, gun: GunTiming) -> np.ndarray:
     return np.column_stack([spans[:-1, 1] + past[:-1, 1], spans[1:, 0] - past[1:, 0]])
 
 
+def _ik(robot, path: CartesianPath, q: np.ndarray, settings: IKSettings):
+    """The planner's IK along ``path`` every :data:`_STEP` from ``q`` (raises :class:`IKError`)."""
+    return solve_path(robot, path, path.sample(min(_STEP, path.length / 4)), q, settings)
+
+
 def _solve(robot, path: CartesianPath, q: np.ndarray, settings: IKSettings):
-    """IK along ``path`` every :data:`_STEP` from ``q``: ``(s, Q, sigma)``, or ``None``."""
-    samples = path.sample(min(_STEP, path.length / 4))
+    """:func:`_ik`'s ``(s, Q, sigma)``, or ``None`` where it fails."""
     try:
-        jp = solve_path(robot, path, samples, q, settings)
+        jp = _ik(robot, path, q, settings)
     except IKError:
         return None
     return jp.s, jp.q, jp.min_sigma
@@ -209,9 +213,18 @@ def _window(raster: RasterPath, free: np.ndarray, i: int) -> _Window:
     norm = float(np.linalg.norm(back))
     back = back / norm if norm > 1e-9 else -axes[0]
     middle = raster.positions[int(off[len(off) // 2])] if len(off) else raster.positions[k0]
-    home = np.array([-middle[0], -middle[1], 0.0])  # the robot's base is its frame's origin
+    home = _toward_base(middle)
+    return _Window(k0, k1, off, after, x, back, back if home is None else home)
+
+
+def _toward_base(p: np.ndarray) -> np.ndarray | None:
+    """(3,) unit vector from ``p`` horizontally toward the robot's base (its frame's origin).
+
+    ``None`` right above or below it.
+    """
+    home = np.array([-p[0], -p[1], 0.0])
     norm = float(np.linalg.norm(home))
-    return _Window(k0, k1, off, after, x, back, home / norm if norm > 1e-9 else back)
+    return home / norm if norm > 1e-9 else None
 
 
 def _apply(raster: RasterPath, w: _Window, shape: _Shape, state: _State):
@@ -224,7 +237,7 @@ def _apply(raster: RasterPath, w: _Window, shape: _Shape, state: _State):
     phi, tilt, shift = state.phi, state.tilt, state.shift
     if shape.roll:
         phi = phi.copy()
-        phi[w.off] += shape.roll * _ramp(w.x)
+        phi[w.off] += shape.roll * smoothstep(w.x)
         phi[w.after] += shape.roll
     if shape.tilt is not None:
         quat = tilt.as_quat()
@@ -273,7 +286,7 @@ def _try(robot, raster, w, shape, state, q, settings, cm) -> _Tried | _Miss:
     back_on = int(np.searchsorted(k, w.after[0])) if len(w.after) else len(k) - 1
     s_off, s_on = w_arc[max(first_off - 1, 0)], w_arc[min(back_on, len(k) - 1)]
     try:
-        jp = solve_path(robot, path, path.sample(min(_STEP, path.length / 4)), q, settings)
+        jp = _ik(robot, path, q, settings)
     except IKError as exc:
         return _Miss(exc.arc_length > s_on)
     s, Q, sig = jp.s, jp.q, jp.min_sigma
@@ -387,7 +400,7 @@ def plan_turns(
     changed = False
     for i in range(n_turns):
         w = _window(raster, free, i)
-        q_last = q  # where the gun goes off before the last turn: the run-out's IK starts there
+        q_last, k_last = q, w.k0  # the last turn's start: the run-out's IK starts there
         base = _try(robot, raster, w, _Shape(), state, q, settings, collision)
         got = base if isinstance(base, _Tried) and base.good else None
         if got is None:
@@ -400,7 +413,7 @@ def plan_turns(
         sigma[i], angle[i], lifted[i], q = got.sigma, got.shape.degrees, got.shape.lift, got.q_end
     if changed:
         raster = _changed(raster, state)
-    start = float(raster.arc_length[_window(raster, _free_stretches(raster, gun), n_turns - 1).k0])
+    start = float(raster.arc_length[k_last])  # (a lift before it moved its arc length too)
     raster, run_out = _tail(robot, raster, approach, gun, (start, q_last), settings, collision)
     plan = TurnPlan(sigma, angle, lifted, run_in, run_out)
     return raster, plan  # the given raster unless something moved
@@ -420,7 +433,7 @@ def _lead(
     """
     on = float(raster.paint_spans[0, 0] - paint_past(gun, raster)[0, 0])
     k = np.flatnonzero(raster.arc_length < on)
-    w = _ramp((1.0 - raster.arc_length[k] / on) / _EDGE)
+    w = smoothstep((1.0 - raster.arc_length[k] / on) / _EDGE)
     first = None
     for lift, lifted in _end_lifts(raster, k, w, 0):
         got = _lead_ik(robot, lifted, approach, gun, seed_q, settings, cm)
@@ -447,12 +460,11 @@ def _tail(robot, raster, approach, gun, where, settings, cm) -> tuple[RasterPath
         return raster, 0.0
     off = float(raster.paint_spans[-1, 1] + paint_past(gun, raster)[-1, 1])
     k = np.flatnonzero(raster.arc_length > off)
-    w = _ramp((raster.arc_length[k] - off) / (raster.length - off) / _EDGE)
+    w = smoothstep((raster.arc_length[k] - off) / (raster.length - off) / _EDGE)
     for lift, lifted in _end_lifts(raster, k, w, -1):
         prog = program_path(lifted, approach)
         path = prog.path
-        u0 = float(path.u_of_s(prog.spray_spans[:1, 0])[0]) - float(lifted.paint_spans[0, 0])
-        k0 = int(np.searchsorted(path.u_waypoints, where[0] + u0))
+        k0 = int(np.searchsorted(path.u_waypoints, where[0] + _u_offset(prog, lifted)))
         got = _solve(robot, CartesianPath(path.positions[k0:], path.rotations[k0:]), where[1],
                      settings)  # fmt: skip
         if got is None and not lift:
@@ -474,11 +486,9 @@ def _end_lifts(raster: RasterPath, k: np.ndarray, w: np.ndarray, end: int):
     """
     yield 0.0, raster
     n = len(raster.arc_length)
-    p = raster.positions[end]
     back = -raster.rotations[end].as_matrix()[:, 2]
-    home = np.array([-p[0], -p[1], 0.0])
-    norm = float(np.linalg.norm(home))
-    ways = [back] if norm < 1e-9 else [home / norm, back]
+    home = _toward_base(raster.positions[end])
+    ways = [back] if home is None else [home, back]
     for lift in LIFTS:
         for away in ways:
             shift = np.zeros((n, 3))
@@ -491,14 +501,22 @@ def _lead_ik(robot, raster, approach, gun, seed_q, settings, cm):
     free = _free_stretches(raster, gun)
     prog = program_path(raster, approach)
     path = prog.path
-    u_offset = float(path.u_of_s(prog.spray_spans[:1, 0])[0]) - float(raster.paint_spans[0, 0])
-    s_first = float(path.s_of_u(np.array([free[0, 0] + u_offset]))[0])
+    s_first = float(path.s_of_u(np.array([free[0, 0] + _u_offset(prog, raster)]))[0])
     got = _solve(robot, _sub_path(path, s_first), np.asarray(seed_q, dtype=float), settings)
     if got is None:
         return None
     s, Q, _ = got
     clear = cm is None or bool(are_valid(cm, Q, prog.gun_on(s)).all())
     return Q[-1], clear
+
+
+def _u_offset(prog, raster: RasterPath) -> float:
+    """The program path's chord parameter at a raster point less its raster arc length [m].
+
+    One constant from the first stroke's paint start on (the approach replaces the raster's
+    start), so raster arc lengths there map onto the program path by adding it.
+    """
+    return float(prog.path.u_of_s(prog.spray_spans[:1, 0])[0]) - float(raster.paint_spans[0, 0])
 
 
 def _changed(raster: RasterPath, state: _State) -> RasterPath:
@@ -516,12 +534,6 @@ def _changed(raster: RasterPath, state: _State) -> RasterPath:
     return dataclasses.replace(
         raster, positions=positions, rotations=rot, arc_length=arc, paint_spans=spans
     )
-
-
-def _ramp(x: np.ndarray) -> np.ndarray:
-    """The quintic smoothstep of ``x`` clipped to [0, 1]: 0 to 1, C2, flat at both ends."""
-    x = np.clip(x, 0.0, 1.0)
-    return 10 * x**3 - 15 * x**4 + 6 * x**5
 
 
 def _sub_path(path: CartesianPath, s_end: float) -> CartesianPath:
@@ -544,7 +556,7 @@ def _unreachable(robot, raster, gun, i, window, q, settings) -> IKError:
     for roll in (0.0, np.pi):
         path = CartesianPath(stroke.positions, stroke.rotations * Rotation.from_rotvec(roll * _Z))
         try:
-            solve_path(robot, path, path.sample(min(_STEP, path.length / 4)), q, settings)
+            _ik(robot, path, q, settings)
         except IKError as exc:
             failures.append((exc.arc_length, path, exc))
         else:
@@ -561,7 +573,7 @@ def _unreachable(robot, raster, gun, i, window, q, settings) -> IKError:
         return exc.at(f"IK failed {place}")
     place = f"IK failed on stroke {i + 2} (no orientation of the turn before it reaches it)"
     try:
-        solve_path(robot, window, window.sample(min(_STEP, window.length / 4)), q, settings)
+        _ik(robot, window, q, settings)
     except IKError as exc:
         x, y, z = window.position(np.array([exc.arc_length]))[0]
         return exc.at(f"{place} at ({x:.3f}, {y:.3f}, {z:.3f}) m")

@@ -27,7 +27,7 @@ from ...errors import PathError
 from ..settings import Brush, Direction
 from .strokes import _COUNT_TOL, Stroke, _frozen, part_strokes
 
-__all__ = ["RasterPath", "join_strokes", "lay_raster", "TURN_TANGENT"]
+__all__ = ["RasterPath", "join_strokes", "lay_raster", "smoothstep", "TURN_TANGENT"]
 
 #: Length of the U-turn's end tangents, in units of the gap between the strokes (minimises
 #: the peak curvature of the quintic, to 2.20 / gap).
@@ -131,7 +131,7 @@ def _hermite(t: np.ndarray, p0, m0, m1, p1) -> np.ndarray:
     )
 
 
-def _smoothstep(x: np.ndarray) -> np.ndarray:
+def smoothstep(x: np.ndarray) -> np.ndarray:
     """``10 x^3 - 15 x^4 + 6 x^5`` of ``x`` clipped to [0, 1]: C2, flat at both ends."""
     x = np.clip(x, 0.0, 1.0)
     return 10 * x**3 - 15 * x**4 + 6 * x**5
@@ -189,7 +189,7 @@ def _off_paint_rotations(
     theta = (
         (t - 6 * t3 + 8 * t4 - 3 * t5) * (length * w_a)
         + (0.5 * t**2 - 1.5 * t3 + 1.5 * t4 - 0.5 * t5) * (length**2 * dw_a)
-        + _smoothstep(np.asarray(y, dtype=float))[:, None] * delta
+        + smoothstep(np.asarray(y, dtype=float))[:, None] * delta
         + (-4 * t3 + 7 * t4 - 3 * t5) * (length * (inv @ w_b))
         + (0.5 * t3 - t4 + 0.5 * t5) * (length**2 * (inv @ dw_b))
     )
@@ -230,7 +230,7 @@ def _turn(a: Stroke, b: Stroke, step: float, index: int) -> tuple[np.ndarray, Ro
     t_mid = np.interp(s[mid] - run_out, table_s, table_t)
     points[mid] = _hermite(t_mid, q0, m * t0, m * t1, q1)
     x = s / total
-    weight = _smoothstep(x)  # orientation: C2 smoothstep slerp
+    weight = smoothstep(x)  # orientation: C2 smoothstep slerp
     ends = Rotation.concatenate([a.rotations[-1], b.rotations[0]])
     return points, Slerp([0.0, 1.0], ends)(weight)
 
